@@ -1,0 +1,119 @@
+/* handsim core: model parameters (immutable, generated from the model JSON) and
+ * per-instance data (state, settings, workspace), kept apart as MuJoCo keeps
+ * mjModel apart from mjData.  Plain C99, no allocation: sizes are bounded by
+ * the HS_MAX_* constants so that an instance is one flat struct. */
+#ifndef HS_MODEL_H
+#define HS_MODEL_H
+
+#define HS_MAX_DOF 32     /* hinge DoFs (links) */
+#define HS_MAX_MUS 64     /* muscles */
+#define HS_MAX_CROSS 10   /* DoFs crossed by one muscle */
+#define HS_MAX_FACTORS 6  /* variables in one polynomial term */
+#define HS_NTIP 5         /* fingertips that can take an external force */
+
+/* One hinge: its joint frame is fixed in the parent's link frame; the link frame
+ * is the joint frame rotated by q about `axis`. */
+typedef struct {
+    int parent;             /* index of the parent DoF, -1 for the base */
+    double pos[3];          /* joint origin in parent link coordinates (m) */
+    double rot[9];          /* joint frame axes (columns) in parent coordinates, row-major */
+    double axis[3];         /* unit hinge axis in joint-frame coordinates */
+    double range[2];        /* joint range (rad) */
+    double q_pep;           /* relaxed-extension posture (rad) */
+    double damping;         /* b, N m s/rad */
+    double stiffness;       /* k1, N m/rad */
+    double limit_stiffness; /* k2, N m/rad^2 */
+    double mass;            /* composite mass carried by this link (kg) */
+    double com[3];          /* centre of mass in link coordinates (m) */
+    double inertia[6];      /* about the com, link axes: xx yy zz xy xz yz (kg m^2) */
+} hs_dof;
+
+/* One term of a path polynomial: coef * prod_f q[var_f]^exp_f (var local to the muscle). */
+typedef struct {
+    int nfactor;
+    unsigned char var[HS_MAX_FACTORS];
+    unsigned char exp[HS_MAX_FACTORS];
+    double coef;
+} hs_term;
+
+typedef struct {
+    int ncross;                 /* DoFs crossed */
+    int dof[HS_MAX_CROSS];      /* their global indices */
+    int term_start, nterm;      /* slice of hs_model.terms */
+    double f_max;               /* N */
+    double l_ceopt;             /* m */
+    double l_slack;             /* m */
+    double sin_pennation;       /* sin of the pennation angle at optimal length */
+} hs_muscle;
+
+typedef struct {
+    int dof;        /* distal link */
+    double pos[3];  /* tip position in that link's frame (m) */
+} hs_tip;
+
+typedef struct {
+    const char *name;
+    const char *guid;
+    int nq, nmus, nx, nterm;
+    const hs_dof *dofs;
+    const hs_muscle *muscles;
+    const hs_term *terms;
+    const hs_tip *tips;         /* HS_NTIP entries */
+    double gravity[3];          /* base frame, m/s^2 */
+    /* muscle constants (Chadwick et al. 2014, appendix A) */
+    double W, v_max, A, g_max, u_max, k_rel, pee_slack, k_lin, ce_damping;
+    double T_act, T_deact;
+    /* default passive-start posture and solver step, for the FMU */
+    const double *q_start;
+    double h_default;
+} hs_model;
+
+/* Kinematic and dynamic quantities of one link, link coordinates. */
+typedef struct {
+    double R[9];        /* link axes in parent coordinates, row-major */
+    double w[3], v[3];  /* spatial velocity at the link origin */
+    double al[3], a[3]; /* spatial acceleration (gravity included as base acceleration) */
+    double hn[3], hf[3];/* spatial momentum I v */
+    double F[6];        /* force transmitted by the joint (n, f), link coordinates */
+    double Io[9];       /* rotational inertia about the link origin */
+    double mc[3];       /* mass times com */
+} hs_link;
+
+/* Per-muscle quantities at the current state. */
+typedef struct {
+    double L;                          /* muscle-tendon length (m) */
+    double ma[HS_MAX_CROSS];           /* moment arms -dL/dq (m) */
+    double H[HS_MAX_CROSS * HS_MAX_CROSS]; /* d2L/dq2 */
+    double force;                      /* N */
+    double dF_de;                      /* dForce/d(SEE elongation) (N/m) */
+    double g;                          /* contraction residual */
+    double g_s, g_sd, g_a;             /* its partial derivatives (g_q = -F4' ma / ...) */
+    double g_L;                        /* dg/dL_M (g_q = g_L * dL/dq) */
+} hs_musdata;
+
+typedef struct {
+    /* settings of this instance */
+    int gravity_on;
+    double tip_force[HS_NTIP * 3];     /* fingertip forces, base frame (N) */
+    /* workspace */
+    hs_link link[HS_MAX_DOF];
+    hs_musdata mus[HS_MAX_MUS];
+    int subtree_end[HS_MAX_DOF];
+    double Wrot[HS_MAX_DOF * 9];       /* link axes in base coordinates */
+    double Wpos[HS_MAX_DOF * 3];       /* link origins in base coordinates */
+    double tau_id[HS_MAX_DOF];
+    double tau_pas[HS_MAX_DOF], dtp_dq[HS_MAX_DOF], dtp_dqd[HS_MAX_DOF];
+    double tau_mus[HS_MAX_DOF];
+    double tau_tip[HS_MAX_DOF];
+    double M[HS_MAX_DOF * HS_MAX_DOF];
+    double dID_dq[HS_MAX_DOF * HS_MAX_DOF];
+    double dID_dqd[HS_MAX_DOF * HS_MAX_DOF];
+    double dtm_dq[HS_MAX_DOF * HS_MAX_DOF];  /* d(muscle + tip moments)/dq */
+    double K[HS_MAX_DOF * HS_MAX_DOF];
+    int piv[HS_MAX_DOF];
+    double rhs[HS_MAX_DOF];
+    double xnew[2 * HS_MAX_DOF + 2 * HS_MAX_MUS];
+    double xdnew[2 * HS_MAX_DOF + 2 * HS_MAX_MUS];
+} hs_data;
+
+#endif

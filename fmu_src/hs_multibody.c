@@ -1,0 +1,361 @@
+/* Multibody dynamics of a tree of hinges, in link coordinates (Featherstone's
+ * spatial algebra written out in 3-vectors for speed):
+ *   - forward kinematics of every link,
+ *   - inverse dynamics ID(q, qd, qdd) = M(q) qdd + bias(q, qd) by recursive Newton-Euler,
+ *     gravity entering as an acceleration of the base,
+ *   - exact derivatives dID/dq and dID/dqd by tangent (forward-mode) passes that visit
+ *     only the subtree and the ancestors of each DoF,
+ *   - the joint-space mass matrix by the composite-rigid-body algorithm.
+ * Spatial motion vectors are (angular, linear); forces are (moment, force). */
+#include <string.h>
+#include <math.h>
+#include "hs_core.h"
+
+static void cross(const double a[3], const double b[3], double c[3]) {
+    double c0 = a[1] * b[2] - a[2] * b[1];
+    double c1 = a[2] * b[0] - a[0] * b[2];
+    double c2 = a[0] * b[1] - a[1] * b[0];
+    c[0] = c0; c[1] = c1; c[2] = c2;
+}
+static double dot(const double a[3], const double b[3]) { return a[0]*b[0] + a[1]*b[1] + a[2]*b[2]; }
+/* y = R x */
+static void mulv(const double R[9], const double x[3], double y[3]) {
+    double y0 = R[0]*x[0] + R[1]*x[1] + R[2]*x[2];
+    double y1 = R[3]*x[0] + R[4]*x[1] + R[5]*x[2];
+    double y2 = R[6]*x[0] + R[7]*x[1] + R[8]*x[2];
+    y[0] = y0; y[1] = y1; y[2] = y2;
+}
+/* y = R^T x */
+static void mulvt(const double R[9], const double x[3], double y[3]) {
+    double y0 = R[0]*x[0] + R[3]*x[1] + R[6]*x[2];
+    double y1 = R[1]*x[0] + R[4]*x[1] + R[7]*x[2];
+    double y2 = R[2]*x[0] + R[5]*x[1] + R[8]*x[2];
+    y[0] = y0; y[1] = y1; y[2] = y2;
+}
+static void matmul(const double A[9], const double B[9], double C[9]) {
+    double T[9];
+    for (int i = 0; i < 3; i++)
+        for (int j = 0; j < 3; j++)
+            T[3*i+j] = A[3*i]*B[j] + A[3*i+1]*B[3+j] + A[3*i+2]*B[6+j];
+    memcpy(C, T, sizeof T);
+}
+/* Rodrigues: rotation by angle q about unit axis n */
+static void axis_rot(const double n[3], double q, double R[9]) {
+    double c = cos(q), s = sin(q), t = 1.0 - c;
+    R[0] = t*n[0]*n[0] + c;      R[1] = t*n[0]*n[1] - s*n[2]; R[2] = t*n[0]*n[2] + s*n[1];
+    R[3] = t*n[0]*n[1] + s*n[2]; R[4] = t*n[1]*n[1] + c;      R[5] = t*n[1]*n[2] - s*n[0];
+    R[6] = t*n[0]*n[2] - s*n[1]; R[7] = t*n[1]*n[2] + s*n[0]; R[8] = t*n[2]*n[2] + c;
+}
+
+/* Spatial inertia (mass m, first moment mc, rotational inertia Io about the origin)
+ * times a motion vector (w, v): moment n = Io w + mc x v, force f = m v - mc x w. */
+static void inertia_mul(double m, const double mc[3], const double Io[9],
+                        const double w[3], const double v[3], double n[3], double f[3]) {
+    double t[3];
+    mulv(Io, w, n);
+    cross(mc, v, t);
+    n[0] += t[0]; n[1] += t[1]; n[2] += t[2];
+    cross(mc, w, t);
+    f[0] = m*v[0] - t[0]; f[1] = m*v[1] - t[1]; f[2] = m*v[2] - t[2];
+}
+/* (w, v) x* (n, f) = (w x n + v x f, w x f), added to (on, of) */
+static void crossf_add(const double w[3], const double v[3], const double n[3], const double f[3],
+                       double on[3], double of[3]) {
+    double t[3], u[3];
+    cross(w, n, t); cross(v, f, u);
+    on[0] += t[0] + u[0]; on[1] += t[1] + u[1]; on[2] += t[2] + u[2];
+    cross(w, f, t);
+    of[0] += t[0]; of[1] += t[1]; of[2] += t[2];
+}
+/* child force (n, f) in child coordinates -> parent coordinates, added to (pn, pf) */
+static void force_to_parent_add(const double R[9], const double r[3], const double n[3],
+                                const double f[3], double pn[3], double pf[3]) {
+    double Rf[3], Rn[3], t[3];
+    mulv(R, f, Rf); mulv(R, n, Rn);
+    cross(r, Rf, t);
+    pn[0] += Rn[0] + t[0]; pn[1] += Rn[1] + t[1]; pn[2] += Rn[2] + t[2];
+    pf[0] += Rf[0]; pf[1] += Rf[1]; pf[2] += Rf[2];
+}
+/* parent motion (w, v) -> child coordinates */
+static void motion_to_child(const double R[9], const double r[3], const double w[3],
+                            const double v[3], double cw[3], double cv[3]) {
+    double t[3];
+    cross(w, r, t);
+    t[0] += v[0]; t[1] += v[1]; t[2] += v[2];
+    mulvt(R, w, cw);
+    mulvt(R, t, cv);
+}
+
+int hs_tree_check(const hs_model *m, hs_data *d) {
+    /* The tangent passes need each subtree to be a contiguous range of DoFs
+     * (depth-first order); parents must precede children. */
+    if (m->nq <= 0 || m->nq > HS_MAX_DOF || m->nmus < 0 || m->nmus > HS_MAX_MUS) return -1;
+    for (int i = 0; i < m->nq; i++) {
+        int p = m->dofs[i].parent;
+        if (p >= i || p < -1) return -1;
+        d->subtree_end[i] = i + 1;
+    }
+    for (int i = m->nq - 1; i >= 0; i--) {
+        int p = m->dofs[i].parent;
+        if (p >= 0 && d->subtree_end[i] > d->subtree_end[p]) d->subtree_end[p] = d->subtree_end[i];
+    }
+    for (int i = 0; i < m->nq; i++)
+        for (int j = i + 1; j < d->subtree_end[i]; j++) {
+            int a = m->dofs[j].parent;
+            while (a > i) a = m->dofs[a].parent;
+            if (a != i) return -1;
+        }
+    return 0;
+}
+
+void hs_kinematics(const hs_model *m, hs_data *d, const double *q) {
+    for (int i = 0; i < m->nq; i++) {
+        const hs_dof *J = &m->dofs[i];
+        hs_link *L = &d->link[i];
+        double Rq[9];
+        axis_rot(J->axis, q[i], Rq);
+        matmul(J->rot, Rq, L->R);
+        /* rotational inertia about the link origin (parallel axis), first moment */
+        const double *c = J->com, *I = J->inertia;
+        double mm = J->mass, cc = dot(c, c);
+        L->Io[0] = I[0] + mm*(cc - c[0]*c[0]); L->Io[4] = I[1] + mm*(cc - c[1]*c[1]);
+        L->Io[8] = I[2] + mm*(cc - c[2]*c[2]);
+        L->Io[1] = L->Io[3] = I[3] - mm*c[0]*c[1];
+        L->Io[2] = L->Io[6] = I[4] - mm*c[0]*c[2];
+        L->Io[5] = L->Io[7] = I[5] - mm*c[1]*c[2];
+        L->mc[0] = mm*c[0]; L->mc[1] = mm*c[1]; L->mc[2] = mm*c[2];
+        double *W = &d->Wrot[9*i], *P = &d->Wpos[3*i];
+        if (J->parent < 0) {
+            memcpy(W, L->R, sizeof L->R);
+            memcpy(P, J->pos, 3 * sizeof(double));
+        } else {
+            const double *Wp = &d->Wrot[9*J->parent], *Pp = &d->Wpos[3*J->parent];
+            double t[3];
+            matmul(Wp, L->R, W);
+            mulv(Wp, J->pos, t);
+            P[0] = Pp[0] + t[0]; P[1] = Pp[1] + t[1]; P[2] = Pp[2] + t[2];
+        }
+    }
+}
+
+/* Requires hs_kinematics(q).  Stores velocities, accelerations, momenta and joint
+ * forces of every link for the derivative passes; tau = M qdd + bias. */
+void hs_rnea(const hs_model *m, hs_data *d, const double *qd, const double *qdd, double *tau) {
+    double g0[3] = {0, 0, 0};
+    if (d->gravity_on) { g0[0] = -m->gravity[0]; g0[1] = -m->gravity[1]; g0[2] = -m->gravity[2]; }
+    static const double zero[3] = {0, 0, 0};
+    for (int i = 0; i < m->nq; i++) {
+        const hs_dof *J = &m->dofs[i];
+        hs_link *L = &d->link[i];
+        const double *pw, *pv, *pal, *pa;
+        if (J->parent < 0) { pw = zero; pv = zero; pal = zero; pa = g0; }
+        else { hs_link *P = &d->link[J->parent]; pw = P->w; pv = P->v; pal = P->al; pa = P->a; }
+        const double *s = J->axis;
+        motion_to_child(L->R, J->pos, pw, pv, L->w, L->v);
+        motion_to_child(L->R, J->pos, pal, pa, L->al, L->a);
+        L->w[0] += s[0]*qd[i]; L->w[1] += s[1]*qd[i]; L->w[2] += s[2]*qd[i];
+        double t[3];
+        cross(L->w, s, t);   /* (v x S qd), angular part */
+        L->al[0] += s[0]*qdd[i] + t[0]*qd[i];
+        L->al[1] += s[1]*qdd[i] + t[1]*qd[i];
+        L->al[2] += s[2]*qdd[i] + t[2]*qd[i];
+        cross(L->v, s, t);   /* linear part */
+        L->a[0] += t[0]*qd[i]; L->a[1] += t[1]*qd[i]; L->a[2] += t[2]*qd[i];
+        inertia_mul(J->mass, L->mc, L->Io, L->w, L->v, L->hn, L->hf);
+        inertia_mul(J->mass, L->mc, L->Io, L->al, L->a, L->F, L->F + 3);
+        crossf_add(L->w, L->v, L->hn, L->hf, L->F, L->F + 3);
+    }
+    for (int i = m->nq - 1; i >= 0; i--) {
+        const hs_dof *J = &m->dofs[i];
+        hs_link *L = &d->link[i];
+        tau[i] = dot(J->axis, L->F);
+        if (J->parent >= 0) {
+            hs_link *P = &d->link[J->parent];
+            force_to_parent_add(L->R, J->pos, L->F, L->F + 3, P->F, P->F + 3);
+        }
+    }
+}
+
+/* One tangent pass: derivative of ID with respect to q_k (wrt_q = 1) or qd_k (0),
+ * written into column k of the row-major nq x nq matrix out.  Uses the quantities
+ * stored by hs_rnea at the same (q, qd, qdd). */
+static void rnea_tangent(const hs_model *m, hs_data *d, const double *qd, const double *qdd,
+                         int k, int wrt_q, double *out) {
+    int nq = m->nq, end = d->subtree_end[k];
+    double dw[HS_MAX_DOF][3], dv[HS_MAX_DOF][3], dal[HS_MAX_DOF][3], da[HS_MAX_DOF][3];
+    double dF[HS_MAX_DOF][6];
+    for (int i = 0; i < nq; i++) out[i*nq + k] = 0.0;
+    for (int i = k; i < end; i++) {
+        const hs_dof *J = &m->dofs[i];
+        hs_link *L = &d->link[i];
+        const double *s = J->axis;
+        double t[3];
+        int add_vxs = 1;   /* add dv x S qd_i; zero for the qd_k seed since S x S = 0 */
+        if (i == k && wrt_q) {
+            /* dv = v x S;  da = -S x (X a_parent) + dv x S qd */
+            double yw[3], yv[3];
+            cross(L->w, s, dw[i]); cross(L->v, s, dv[i]);
+            cross(L->w, s, t);
+            for (int c = 0; c < 3; c++) yw[c] = L->al[c] - s[c]*qdd[i] - t[c]*qd[i];
+            cross(L->v, s, t);
+            for (int c = 0; c < 3; c++) yv[c] = L->a[c] - t[c]*qd[i];
+            cross(yw, s, dal[i]); cross(yv, s, da[i]);
+        } else if (i == k) {
+            /* dv = S;  da = v x S */
+            dw[i][0] = s[0]; dw[i][1] = s[1]; dw[i][2] = s[2];
+            dv[i][0] = dv[i][1] = dv[i][2] = 0.0;
+            cross(L->w, s, dal[i]); cross(L->v, s, da[i]);
+            add_vxs = 0;
+        } else {
+            int p = J->parent;
+            motion_to_child(L->R, J->pos, dw[p], dv[p], dw[i], dv[i]);
+            motion_to_child(L->R, J->pos, dal[p], da[p], dal[i], da[i]);
+        }
+        if (add_vxs) {
+            cross(dw[i], s, t);
+            dal[i][0] += t[0]*qd[i]; dal[i][1] += t[1]*qd[i]; dal[i][2] += t[2]*qd[i];
+            cross(dv[i], s, t);
+            da[i][0] += t[0]*qd[i]; da[i][1] += t[1]*qd[i]; da[i][2] += t[2]*qd[i];
+        }
+        /* df = I da + dv x* (I v) + v x* (I dv) */
+        double *f = dF[i], hn[3], hf[3];
+        inertia_mul(J->mass, L->mc, L->Io, dal[i], da[i], f, f + 3);
+        crossf_add(dw[i], dv[i], L->hn, L->hf, f, f + 3);
+        inertia_mul(J->mass, L->mc, L->Io, dw[i], dv[i], hn, hf);
+        crossf_add(L->w, L->v, hn, hf, f, f + 3);
+    }
+    for (int i = end - 1; i > k; i--) {
+        const hs_dof *J = &m->dofs[i];
+        out[i*nq + k] = dot(J->axis, dF[i]);
+        force_to_parent_add(d->link[i].R, J->pos, dF[i], dF[i] + 3, dF[J->parent], dF[J->parent] + 3);
+    }
+    out[k*nq + k] = dot(m->dofs[k].axis, dF[k]);
+    int p = m->dofs[k].parent;
+    if (p < 0) return;
+    /* what link k passes to its parent, and up the chain of ancestors */
+    double G[6], Gn[3], Gf[3];
+    memcpy(G, dF[k], sizeof G);
+    if (wrt_q) {
+        /* d(X^T F)/dq_k = X^T (S x* F + dF) */
+        double t[3];
+        const double *s = m->dofs[k].axis, *F = d->link[k].F;
+        cross(s, F, t); G[0] += t[0]; G[1] += t[1]; G[2] += t[2];
+        cross(s, F + 3, t); G[3] += t[0]; G[4] += t[1]; G[5] += t[2];
+    }
+    int c = k;
+    while (p >= 0) {
+        Gn[0] = Gn[1] = Gn[2] = Gf[0] = Gf[1] = Gf[2] = 0.0;
+        force_to_parent_add(d->link[c].R, m->dofs[c].pos, G, G + 3, Gn, Gf);
+        memcpy(G, Gn, sizeof Gn); memcpy(G + 3, Gf, sizeof Gf);
+        out[p*nq + k] = dot(m->dofs[p].axis, G);
+        c = p;
+        p = m->dofs[p].parent;
+    }
+}
+
+void hs_rnea_derivatives(const hs_model *m, hs_data *d, const double *qd, const double *qdd,
+                         double *dtau_dq, double *dtau_dqd) {
+    for (int k = 0; k < m->nq; k++) {
+        if (dtau_dq) rnea_tangent(m, d, qd, qdd, k, 1, dtau_dq);
+        if (dtau_dqd) rnea_tangent(m, d, qd, qdd, k, 0, dtau_dqd);
+    }
+}
+
+/* Composite-rigid-body algorithm.  Requires hs_kinematics(q). */
+void hs_mass_matrix(const hs_model *m, hs_data *d, double *M) {
+    int nq = m->nq;
+    double cm[HS_MAX_DOF], cmc[HS_MAX_DOF][3], cIo[HS_MAX_DOF][9];
+    for (int i = 0; i < nq; i++) {
+        cm[i] = m->dofs[i].mass;
+        memcpy(cmc[i], d->link[i].mc, sizeof cmc[i]);
+        memcpy(cIo[i], d->link[i].Io, sizeof cIo[i]);
+    }
+    /* accumulate composite inertias toward the root */
+    for (int i = nq - 1; i >= 0; i--) {
+        int p = m->dofs[i].parent;
+        if (p < 0) continue;
+        const double *R = d->link[i].R, *r = m->dofs[i].pos;
+        double mm = cm[i], Rc[3], T[9], RI[9];
+        /* Io' = R Io R^T + m (r.r 1 - r r^T) + (r (R mc)^T + (R mc) r^T stuff) :
+         * Io about parent origin for a body with first moment mc (child coords):
+         * Io_p = R Io R^T - [r]x [R mc]x - [R mc]x [r]x - m [r]x [r]x  */
+        mulv(R, cmc[i], Rc);
+        for (int a = 0; a < 3; a++)
+            for (int b = 0; b < 3; b++)
+                RI[3*a+b] = cIo[i][3*a]*R[3*b] + cIo[i][3*a+1]*R[3*b+1] + cIo[i][3*a+2]*R[3*b+2];
+        matmul(R, RI, T);   /* R Io R^T */
+        double rr = dot(r, r), rc = dot(r, Rc);
+        for (int a = 0; a < 3; a++)
+            for (int b = 0; b < 3; b++) {
+                double delta = (a == b) ? 1.0 : 0.0;
+                /* -[r]x[c]x - [c]x[r]x = 2(r.c)1 - r c^T - c r^T ; -m[r]x[r]x = m(rr 1 - r r^T) */
+                T[3*a+b] += 2.0*rc*delta - r[a]*Rc[b] - Rc[a]*r[b] + mm*(rr*delta - r[a]*r[b]);
+            }
+        for (int c = 0; c < 9; c++) cIo[p][c] += T[c];
+        cm[p] += mm;
+        for (int c = 0; c < 3; c++) cmc[p][c] += Rc[c] + mm*r[c];
+    }
+    for (int i = 0; i < nq; i++) {
+        const double *s = m->dofs[i].axis;
+        double F[6], zero[3] = {0, 0, 0};
+        inertia_mul(cm[i], cmc[i], cIo[i], s, zero, F, F + 3);
+        M[i*nq + i] = dot(s, F);
+        for (int j = 0; j < nq; j++) if (j != i) M[i*nq + j] = 0.0;
+        int c = i, p = m->dofs[i].parent;
+        while (p >= 0) {
+            double Gn[3] = {0, 0, 0}, Gf[3] = {0, 0, 0};
+            force_to_parent_add(d->link[c].R, m->dofs[c].pos, F, F + 3, Gn, Gf);
+            memcpy(F, Gn, sizeof Gn); memcpy(F + 3, Gf, sizeof Gf);
+            double v = dot(m->dofs[p].axis, F);
+            M[i*nq + p] = v; M[p*nq + i] = v;
+            c = p; p = m->dofs[p].parent;
+        }
+    }
+}
+
+/* Fingertip forces (base frame) as joint moments tau = J^T F, and their exact
+ * derivative with respect to q (added into dtau_dq, row-major, may be NULL).
+ * Requires hs_kinematics(q). */
+void hs_tip_moments(const hs_model *m, hs_data *d, double *tau, double *dtau_dq) {
+    int nq = m->nq;
+    for (int j = 0; j < nq; j++) tau[j] = 0.0;
+    for (int t = 0; t < HS_NTIP; t++) {
+        const double *F = &d->tip_force[3*t];
+        if (F[0] == 0.0 && F[1] == 0.0 && F[2] == 0.0) continue;
+        const hs_tip *tip = &m->tips[t];
+        if (tip->dof < 0 || tip->dof >= nq) continue;
+        double p[3], ax[HS_MAX_DOF][3];
+        int chain[HS_MAX_DOF], n = 0;
+        mulv(&d->Wrot[9*tip->dof], tip->pos, p);
+        for (int c = 0; c < 3; c++) p[c] += d->Wpos[3*tip->dof + c];
+        for (int j = tip->dof; j >= 0; j = m->dofs[j].parent) chain[n++] = j;
+        for (int a = 0; a < n; a++) mulv(&d->Wrot[9*chain[a]], m->dofs[chain[a]].axis, ax[a]);
+        for (int a = 0; a < n; a++) {
+            int j = chain[a];
+            const double *o = &d->Wpos[3*j];
+            double dj[3] = {p[0]-o[0], p[1]-o[1], p[2]-o[2]}, dxF[3];
+            cross(dj, F, dxF);
+            tau[j] += dot(ax[a], dxF);
+            if (!dtau_dq) continue;
+            for (int b = 0; b < n; b++) {
+                int k = chain[b];
+                const double *ok = &d->Wpos[3*k];
+                double val, t1[3], t2[3], t3[3];
+                if (b >= a) {
+                    /* k is j or an ancestor of j: a_j, o_j and p all turn about axis k */
+                    cross(ax[b], ax[a], t1);
+                    cross(ax[b], dj, t2);
+                    cross(t2, F, t3);
+                    val = dot(t1, dxF) + dot(ax[a], t3);
+                } else {
+                    /* k is a descendant of j: only the tip moves */
+                    double pk[3] = {p[0]-ok[0], p[1]-ok[1], p[2]-ok[2]};
+                    cross(ax[b], pk, t2);
+                    cross(t2, F, t3);
+                    val = dot(ax[a], t3);
+                }
+                dtau_dq[j*nq + k] += val;
+            }
+        }
+    }
+}

@@ -1,0 +1,144 @@
+/* Muscles: polynomial paths (eq 5) with moment arms and their derivatives, the
+ * 3-element Hill model's force balance (eq 4, Chadwick et al. 2014 appendix A),
+ * activation dynamics (eq 3) and the passive joint moments (eq 2). */
+#include <math.h>
+#include <string.h>
+#include "hs_core.h"
+
+#define HS_MAX_EXP 6
+
+/* Length, moment arms (-dL/dq) and, if asked, the Hessian d2L/dq2 of every muscle. */
+void hs_muscle_paths(const hs_model *m, hs_data *d, const double *q, int want_hessian) {
+    for (int i = 0; i < m->nmus; i++) {
+        const hs_muscle *mu = &m->muscles[i];
+        hs_musdata *md = &d->mus[i];
+        int nc = mu->ncross;
+        double pw[HS_MAX_CROSS][HS_MAX_EXP + 1], grad[HS_MAX_CROSS];
+        for (int j = 0; j < nc; j++) {
+            double x = q[mu->dof[j]];
+            pw[j][0] = 1.0;
+            for (int e = 1; e <= HS_MAX_EXP; e++) pw[j][e] = pw[j][e - 1] * x;
+            grad[j] = 0.0;
+        }
+        if (want_hessian) memset(md->H, 0, sizeof(double) * nc * nc);
+        double L = 0.0;
+        for (int t = mu->term_start; t < mu->term_start + mu->nterm; t++) {
+            const hs_term *T = &m->terms[t];
+            int nf = T->nfactor;
+            double P[HS_MAX_FACTORS], D[HS_MAX_FACTORS], DD[HS_MAX_FACTORS];
+            for (int f = 0; f < nf; f++) {
+                int v = T->var[f], e = T->exp[f];
+                P[f] = pw[v][e];
+                D[f] = e * pw[v][e - 1];
+                DD[f] = e >= 2 ? e * (e - 1) * pw[v][e - 2] : 0.0;
+            }
+            /* products of all factors but f (and but f, g) without division, as q may be 0 */
+            double val = T->coef;
+            for (int f = 0; f < nf; f++) val *= P[f];
+            L += val;
+            for (int f = 0; f < nf; f++) {
+                double others = T->coef;
+                for (int g = 0; g < nf; g++) if (g != f) others *= P[g];
+                grad[T->var[f]] += others * D[f];
+                if (!want_hessian) continue;
+                md->H[T->var[f] * nc + T->var[f]] += others * DD[f];
+                for (int g = f + 1; g < nf; g++) {
+                    double o2 = T->coef * D[f] * D[g];
+                    for (int h = 0; h < nf; h++) if (h != f && h != g) o2 *= P[h];
+                    md->H[T->var[f] * nc + T->var[g]] += o2;
+                    md->H[T->var[g] * nc + T->var[f]] += o2;
+                }
+            }
+        }
+        md->L = L;
+        for (int j = 0; j < nc; j++) md->ma[j] = -grad[j];
+    }
+}
+
+/* Force-velocity relation: v in optimal fibre lengths per second, v < 0 shortening. */
+static double force_velocity(const hs_model *m, double v, double *dF2) {
+    double vmax = m->v_max, A = m->A;
+    if (v < 0.0) {
+        double den = vmax - v / A;
+        *dF2 = (vmax + vmax / A) / (den * den);
+        return (vmax + v) / den;
+    }
+    double c3 = vmax * A * (m->g_max - 1.0) / (A + 1.0);
+    double den = v + c3;
+    *dF2 = c3 * (m->g_max - 1.0) / (den * den);
+    return (m->g_max * v + c3) / den;
+}
+
+/* Contraction residual g(L_M, s, sdot, a) of muscle i (its path length must be in
+ * d->mus[i].L); stores the force and, if asked, the partial derivatives. */
+double hs_muscle_contraction(const hs_model *m, hs_data *d, int i, double s, double sdot,
+                             double a, int want_derivatives) {
+    const hs_muscle *mu = &m->muscles[i];
+    hs_musdata *md = &d->mus[i];
+    /* series element: elongation in metres, force in units of F_max;
+     * k_lin is a physical floor stiffness (N/m) converted to these units */
+    double e = md->L - s * mu->l_ceopt - mu->l_slack;
+    double k_see = 1.0 / (m->u_max * m->u_max * mu->l_slack * mu->l_slack);
+    double klin_see = m->k_lin / mu->f_max;
+    double F4 = klin_see * e, dF4 = klin_see;
+    if (e > 0.0) { F4 += k_see * e * e; dF4 += 2.0 * k_see * e; }
+    /* contractile element geometry: s = L_CE cos(phi), constant thickness b */
+    double b = mu->sin_pennation;
+    double Lce = sqrt(s * s + b * b);
+    double cphi = s / Lce;
+    double v = cphi * sdot;
+    double x1 = (Lce - 1.0) / m->W;
+    double F1 = exp(-x1 * x1);
+    double dF1 = F1 * (-2.0 * x1 / m->W);
+    double dF2, F2 = force_velocity(m, v, &dF2);
+    /* parallel element, length in optimal fibre lengths, force in F_max */
+    double k_pee = m->k_rel / (m->W * m->W);
+    double klin_pee = m->k_lin * mu->l_ceopt / mu->f_max;
+    double xp = Lce - m->pee_slack;
+    double F3 = klin_pee * xp, dF3 = klin_pee;
+    if (xp > 0.0) { F3 += k_pee * xp * xp; dF3 += 2.0 * k_pee * xp; }
+    double Fce = a * F1 * F2 + F3;
+    double g = F4 - Fce * cphi - m->ce_damping * sdot;
+    md->g = g;
+    md->force = mu->f_max * F4;
+    md->dF_de = mu->f_max * dF4;
+    if (want_derivatives) {
+        double b2L3 = b * b / (Lce * Lce * Lce);   /* d cos(phi)/ds */
+        double dv_ds = sdot * b2L3;
+        double dFce_ds = (a * dF1 * F2 + dF3) * cphi + a * F1 * dF2 * dv_ds;
+        md->g_L = dF4;
+        md->g_s = -dF4 * mu->l_ceopt - dFce_ds * cphi - Fce * b2L3;
+        md->g_sd = -a * F1 * dF2 * cphi * cphi - m->ce_damping;
+        md->g_a = -F1 * F2 * cphi;
+    }
+    return g;
+}
+
+/* da/dt of eq 3 and its partial derivatives. */
+double hs_activation_rate(const hs_model *m, double u, double a, double *d_da, double *d_du) {
+    double c = u / m->T_act + (1.0 - u) / m->T_deact;
+    if (d_da) *d_da = -c;
+    if (d_du) *d_du = (1.0 / m->T_act - 1.0 / m->T_deact) * (u - a) + c;
+    return c * (u - a);
+}
+
+/* Eq 2: damping, a weak spring toward q_pep, and a stiff quadratic spring beyond the range. */
+void hs_passive_moments(const hs_model *m, hs_data *d, const double *q, const double *qd) {
+    for (int j = 0; j < m->nq; j++) {
+        const hs_dof *J = &m->dofs[j];
+        double t = -J->damping * qd[j] - J->stiffness * (q[j] - J->q_pep);
+        double dq = -J->stiffness;
+        if (q[j] < J->range[0]) {
+            double e = q[j] - J->range[0];
+            t += J->limit_stiffness * e * e;
+            dq += 2.0 * J->limit_stiffness * e;
+        } else if (q[j] > J->range[1]) {
+            double e = q[j] - J->range[1];
+            t -= J->limit_stiffness * e * e;
+            dq -= 2.0 * J->limit_stiffness * e;
+        }
+        d->tau_pas[j] = t;
+        d->dtp_dq[j] = dq;
+        d->dtp_dqd[j] = -J->damping;
+    }
+}

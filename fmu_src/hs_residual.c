@@ -1,0 +1,174 @@
+/* The implicit model f(x, xdot, u) = 0 (paper section 2.1.4) and its exact Jacobians. */
+#include <math.h>
+#include <string.h>
+#include "hs_core.h"
+#include "hs_internal.h"
+
+size_t hs_data_size(void) { return sizeof(hs_data); }
+
+int hs_data_init(const hs_model *m, hs_data *d) {
+    memset(d, 0, sizeof *d);
+    d->gravity_on = 1;
+    return hs_tree_check(m, d) == 0 ? HS_OK : HS_ERR_MODEL;
+}
+
+void hs_set_gravity(hs_data *d, int on) { d->gravity_on = on ? 1 : 0; }
+
+int hs_set_tip_force(hs_data *d, int tip, const double *F) {
+    if (tip < 0 || tip >= HS_NTIP) return HS_ERR_RANGE;
+    if (!hs_all_finite(F, 3)) return HS_ERR_NONFINITE;
+    memcpy(&d->tip_force[3 * tip], F, 3 * sizeof(double));
+    return HS_OK;
+}
+
+int hs_all_finite(const double *v, int n) {
+    for (int i = 0; i < n; i++) if (!isfinite(v[i])) return 0;
+    return 1;
+}
+
+/* Everything the residual and the step need at (x, xdot, u): kinematics, inverse
+ * dynamics at qdd = xdot_qd, passive, muscle and fingertip moments, contraction
+ * residuals; with want_derivatives also dID/dq, dID/dqd, M and d(tau_mus + tau_tip)/dq. */
+int hs_evaluate(const hs_model *m, hs_data *d, const double *x, const double *xdot,
+                int want_derivatives) {
+    int nq = m->nq, nm = m->nmus, nx = m->nx;
+    if (!hs_all_finite(x, nx) || !hs_all_finite(xdot, nx)) return HS_ERR_NONFINITE;
+    const double *q = x, *qd = x + nq, *s = x + 2 * nq, *a = x + 2 * nq + nm;
+    const double *qdd = xdot + nq, *sd = xdot + 2 * nq;
+    for (int i = 0; i < nm; i++) if (!(s[i] > 0.0)) return HS_ERR_RANGE;
+    hs_kinematics(m, d, q);
+    hs_rnea(m, d, qd, qdd, d->tau_id);
+    hs_passive_moments(m, d, q, qd);
+    hs_muscle_paths(m, d, q, want_derivatives);
+    for (int j = 0; j < nq; j++) d->tau_mus[j] = 0.0;
+    if (want_derivatives) memset(d->dtm_dq, 0, sizeof(double) * nq * nq);
+    for (int i = 0; i < nm; i++) {
+        const hs_muscle *mu = &m->muscles[i];
+        hs_musdata *md = &d->mus[i];
+        hs_muscle_contraction(m, d, i, s[i], sd[i], a[i], want_derivatives);
+        int nc = mu->ncross;
+        for (int j = 0; j < nc; j++) d->tau_mus[mu->dof[j]] += md->ma[j] * md->force;
+        if (!want_derivatives) continue;
+        /* d(ma F)/dq = -F d2L/dq2 - dF/de ma ma^T */
+        for (int j = 0; j < nc; j++)
+            for (int k = 0; k < nc; k++)
+                d->dtm_dq[mu->dof[j] * nq + mu->dof[k]] +=
+                    -md->force * md->H[j * nc + k] - md->dF_de * md->ma[j] * md->ma[k];
+    }
+    hs_tip_moments(m, d, d->tau_tip, want_derivatives ? d->dtm_dq : NULL);
+    if (want_derivatives) {
+        hs_rnea_derivatives(m, d, qd, qdd, d->dID_dq, d->dID_dqd);
+        hs_mass_matrix(m, d, d->M);
+    }
+    return HS_OK;
+}
+
+int hs_residual(const hs_model *m, hs_data *d, const double *x, const double *xdot,
+                const double *u, double *f) {
+    return hs_jacobians(m, d, x, xdot, u, f, NULL, NULL, NULL);
+}
+
+int hs_jacobians(const hs_model *m, hs_data *d, const double *x, const double *xdot,
+                 const double *u, double *f, double *fx, double *fxdot, double *fu) {
+    int nq = m->nq, nm = m->nmus, nx = m->nx;
+    if (!hs_all_finite(u, nm)) return HS_ERR_NONFINITE;
+    int want = fx || fxdot || fu;
+    int rc = hs_evaluate(m, d, x, xdot, want);
+    if (rc) return rc;
+    const double *qd = x + nq, *a = x + 2 * nq + nm;
+    int iq = 0, iqd = nq, is = 2 * nq, ia = 2 * nq + nm;
+    if (f) {
+        for (int j = 0; j < nq; j++) {
+            f[iq + j] = xdot[iq + j] - qd[j];
+            f[iqd + j] = d->tau_id[j] - d->tau_pas[j] - d->tau_mus[j] - d->tau_tip[j];
+        }
+        for (int i = 0; i < nm; i++) {
+            f[ia + i] = xdot[ia + i] - hs_activation_rate(m, u[i], a[i], NULL, NULL);
+            f[is + i] = d->mus[i].g;
+        }
+    }
+    if (fx) {
+        memset(fx, 0, sizeof(double) * nx * nx);
+        for (int j = 0; j < nq; j++) {
+            fx[(iq + j) * nx + iqd + j] = -1.0;
+            for (int k = 0; k < nq; k++) {
+                fx[(iqd + j) * nx + iq + k] = d->dID_dq[j * nq + k] - d->dtm_dq[j * nq + k];
+                fx[(iqd + j) * nx + iqd + k] = d->dID_dqd[j * nq + k];
+            }
+            fx[(iqd + j) * nx + iq + j] -= d->dtp_dq[j];
+            fx[(iqd + j) * nx + iqd + j] -= d->dtp_dqd[j];
+        }
+        for (int i = 0; i < nm; i++) {
+            const hs_muscle *mu = &m->muscles[i];
+            const hs_musdata *md = &d->mus[i];
+            for (int j = 0; j < mu->ncross; j++) {
+                int dof = mu->dof[j];
+                fx[(iqd + dof) * nx + is + i] = md->ma[j] * md->dF_de * mu->l_ceopt;
+                fx[(is + i) * nx + iq + dof] = -md->g_L * md->ma[j];
+            }
+            fx[(is + i) * nx + is + i] = md->g_s;
+            fx[(is + i) * nx + ia + i] = md->g_a;
+            double d_da;
+            hs_activation_rate(m, u[i], a[i], &d_da, NULL);
+            fx[(ia + i) * nx + ia + i] = -d_da;
+        }
+    }
+    if (fxdot) {
+        memset(fxdot, 0, sizeof(double) * nx * nx);
+        for (int j = 0; j < nq; j++) {
+            fxdot[(iq + j) * nx + iq + j] = 1.0;
+            for (int k = 0; k < nq; k++) fxdot[(iqd + j) * nx + iqd + k] = d->M[j * nq + k];
+        }
+        for (int i = 0; i < nm; i++) {
+            fxdot[(ia + i) * nx + ia + i] = 1.0;
+            fxdot[(is + i) * nx + is + i] = d->mus[i].g_sd;
+        }
+    }
+    if (fu) {
+        memset(fu, 0, sizeof(double) * nx * nm);
+        for (int i = 0; i < nm; i++) {
+            double d_du;
+            hs_activation_rate(m, u[i], a[i], NULL, &d_du);
+            fu[(ia + i) * nm + i] = -d_du;
+        }
+    }
+    return HS_OK;
+}
+
+int hs_multibody_terms(const hs_model *m, hs_data *d, const double *q, const double *qd,
+                       double *M, double *bias) {
+    double zero[HS_MAX_DOF] = {0};
+    if (!hs_all_finite(q, m->nq) || !hs_all_finite(qd, m->nq)) return HS_ERR_NONFINITE;
+    hs_kinematics(m, d, q);
+    if (M) hs_mass_matrix(m, d, M);
+    if (bias) hs_rnea(m, d, qd, zero, bias);
+    return HS_OK;
+}
+
+int hs_link_poses(const hs_model *m, hs_data *d, const double *q, double *pos, double *rot) {
+    if (!hs_all_finite(q, m->nq)) return HS_ERR_NONFINITE;
+    hs_kinematics(m, d, q);
+    if (pos) memcpy(pos, d->Wpos, sizeof(double) * 3 * m->nq);
+    if (rot) memcpy(rot, d->Wrot, sizeof(double) * 9 * m->nq);
+    return HS_OK;
+}
+
+int hs_muscle_outputs(const hs_model *m, hs_data *d, const double *x,
+                      double *length, double *force, double *moment_arm) {
+    int nq = m->nq, nm = m->nmus;
+    if (!hs_all_finite(x, m->nx)) return HS_ERR_NONFINITE;
+    hs_muscle_paths(m, d, x, 0);
+    for (int i = 0; i < nm; i++) {
+        double s = x[2 * nq + i];
+        if (!(s > 0.0)) return HS_ERR_RANGE;
+        hs_muscle_contraction(m, d, i, s, 0.0, x[2 * nq + nm + i], 0);
+        if (length) length[i] = d->mus[i].L;
+        if (force) force[i] = d->mus[i].force;
+        if (moment_arm) {
+            for (int j = 0; j < nq; j++) moment_arm[i * nq + j] = 0.0;
+            for (int j = 0; j < m->muscles[i].ncross; j++)
+                moment_arm[i * nq + m->muscles[i].dof[j]] = d->mus[i].ma[j];
+        }
+    }
+    return HS_OK;
+}

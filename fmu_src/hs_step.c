@@ -1,0 +1,167 @@
+/* The linearised backward-Euler (L-stable Rosenbrock) step of eq 7, using the
+ * Jacobian's structure: activations and contraction states are eliminated row by
+ * row and the identity rows give dqd = dq/h - qd, which leaves one dense nq x nq
+ * system in dq.  Also the passive rest state. */
+#include <math.h>
+#include <string.h>
+#include "hs_core.h"
+#include "hs_internal.h"
+
+#define HS_ERR_DIVERGED HS_ERR_RANGE
+
+/* In-place LU with partial pivoting of the n x n row-major A; solves A x = b in b. */
+int hs_lu_solve(int n, double *A, int *piv, double *b) {
+    for (int k = 0; k < n; k++) {
+        int p = k;
+        double big = fabs(A[k * n + k]);
+        for (int i = k + 1; i < n; i++)
+            if (fabs(A[i * n + k]) > big) { big = fabs(A[i * n + k]); p = i; }
+        if (!(big > 0.0)) return HS_ERR_SINGULAR;
+        piv[k] = p;
+        if (p != k) {
+            for (int j = 0; j < n; j++) {
+                double t = A[k * n + j]; A[k * n + j] = A[p * n + j]; A[p * n + j] = t;
+            }
+            double t = b[k]; b[k] = b[p]; b[p] = t;
+        }
+        double inv = 1.0 / A[k * n + k];
+        for (int i = k + 1; i < n; i++) {
+            double l = A[i * n + k] * inv;
+            if (l == 0.0) continue;
+            A[i * n + k] = l;
+            for (int j = k + 1; j < n; j++) A[i * n + j] -= l * A[k * n + j];
+            b[i] -= l * b[k];
+        }
+    }
+    for (int i = n - 1; i >= 0; i--) {
+        double acc = b[i];
+        for (int j = i + 1; j < n; j++) acc -= A[i * n + j] * b[j];
+        b[i] = acc / A[i * n + i];
+    }
+    return HS_OK;
+}
+
+/* A state no hand can reach means the step diverged. */
+static int state_plausible(const hs_model *m, const double *x) {
+    int nq = m->nq, nm = m->nmus;
+    if (!hs_all_finite(x, m->nx)) return 0;
+    for (int j = 0; j < nq; j++) {
+        const double *r = m->dofs[j].range;
+        if (x[j] < r[0] - 3.0 || x[j] > r[1] + 3.0) return 0;   /* rad */
+        if (fabs(x[nq + j]) > 1e4) return 0;                     /* rad/s */
+    }
+    for (int i = 0; i < nm; i++) {
+        double s = x[2 * nq + i], a = x[2 * nq + nm + i];
+        if (!(s > 0.0 && s < 10.0)) return 0;
+        if (a < -1.0 || a > 2.0) return 0;
+    }
+    return 1;
+}
+
+int hs_step(const hs_model *m, hs_data *d, double *x, double *xdot,
+            const double *u0, const double *u1, double h) {
+    int nq = m->nq, nm = m->nmus, nx = m->nx;
+    if (!(h > 0.0) || !isfinite(h)) return HS_ERR_RANGE;
+    if (!hs_all_finite(u0, nm) || !hs_all_finite(u1, nm)) return HS_ERR_NONFINITE;
+    int rc = hs_evaluate(m, d, x, xdot, 1);
+    if (rc) return rc;
+    const double *qd = x + nq, *a = x + 2 * nq + nm;
+    const double *qdd = xdot + nq, *sd = xdot + 2 * nq;
+    double ih = 1.0 / h;
+    double *dx = d->xdnew;           /* the increment, later divided by h */
+    double *dq = dx, *dqd = dx + nq, *ds = dx + 2 * nq, *da = dx + 2 * nq + nm;
+    double Dinv[HS_MAX_MUS], r4[HS_MAX_MUS];
+
+    /* activation rows: (c + 1/h) da = act + d_du du */
+    for (int i = 0; i < nm; i++) {
+        double d_da, d_du, act = hs_activation_rate(m, u0[i], a[i], &d_da, &d_du);
+        da[i] = (act + d_du * (u1[i] - u0[i])) / (-d_da + ih);
+    }
+    /* K = A2 + B2/h with A2 = dID/dq - dtau/dq, B2 = dID/dqd - dtau_pas/dqd + M/h;
+     * rhs = r2 + B2 qd, r2 = M qdd - f2 = M qdd - ID + tau */
+    double *K = d->K, *rhs = d->rhs;
+    for (int j = 0; j < nq; j++) {
+        double Mqdd = 0.0, Bqd = 0.0;
+        for (int k = 0; k < nq; k++) {
+            int jk = j * nq + k;
+            double B = d->dID_dqd[jk] + d->M[jk] * ih;
+            if (j == k) B -= d->dtp_dqd[j];
+            K[jk] = d->dID_dq[jk] - d->dtm_dq[jk] + B * ih;
+            Mqdd += d->M[jk] * qdd[k];
+            Bqd += B * qd[k];
+        }
+        K[j * nq + j] -= d->dtp_dq[j];
+        rhs[j] = Mqdd - d->tau_id[j] + d->tau_pas[j] + d->tau_mus[j] + d->tau_tip[j] + Bqd;
+    }
+    /* contraction rows: D ds = r4 - g_a da - g_q dq, with g_q = -g_L ma, eliminated:
+     * K += C2 g_L ma^T / D,  rhs -= C2 (r4 - g_a da) / D,  C2 = ma dF/de l_ceopt */
+    for (int i = 0; i < nm; i++) {
+        const hs_muscle *mu = &m->muscles[i];
+        const hs_musdata *md = &d->mus[i];
+        double D = md->g_s + md->g_sd * ih;
+        if (D == 0.0) return HS_ERR_SINGULAR;
+        Dinv[i] = 1.0 / D;
+        r4[i] = md->g_sd * sd[i] - md->g;
+        double c2 = md->dF_de * mu->l_ceopt;
+        double w = c2 * md->g_L * Dinv[i];
+        double z = c2 * (r4[i] - md->g_a * da[i]) * Dinv[i];
+        int nc = mu->ncross;
+        for (int j = 0; j < nc; j++) {
+            int dj = mu->dof[j];
+            rhs[dj] -= md->ma[j] * z;
+            double wj = w * md->ma[j];
+            for (int k = 0; k < nc; k++) K[dj * nq + mu->dof[k]] += wj * md->ma[k];
+        }
+    }
+    rc = hs_lu_solve(nq, K, d->piv, rhs);
+    if (rc) return rc;
+    for (int j = 0; j < nq; j++) {
+        dq[j] = rhs[j];
+        dqd[j] = dq[j] * ih - qd[j];
+    }
+    for (int i = 0; i < nm; i++) {
+        const hs_muscle *mu = &m->muscles[i];
+        const hs_musdata *md = &d->mus[i];
+        double gq_dq = 0.0;
+        for (int j = 0; j < mu->ncross; j++) gq_dq -= md->g_L * md->ma[j] * dq[mu->dof[j]];
+        ds[i] = (r4[i] - md->g_a * da[i] - gq_dq) * Dinv[i];
+    }
+    double *xn = d->xnew;
+    for (int k = 0; k < nx; k++) xn[k] = x[k] + dx[k];
+    if (!state_plausible(m, xn)) return HS_ERR_DIVERGED;
+    for (int k = 0; k < nx; k++) { x[k] = xn[k]; xdot[k] = dx[k] * ih; }
+    return HS_OK;
+}
+
+/* Force balance of one muscle at rest (a = 0, sdot = 0): g(s) decreases in s, so a
+ * bracketed Newton iteration finds its root. */
+static int balance_muscle(const hs_model *m, hs_data *d, int i, double *s_out) {
+    double lo = 1e-3, hi = 5.0;
+    double glo = hs_muscle_contraction(m, d, i, lo, 0.0, 0.0, 0);
+    double ghi = hs_muscle_contraction(m, d, i, hi, 0.0, 0.0, 0);
+    if (!(glo > 0.0 && ghi < 0.0)) return HS_ERR_NOCONVERGE;
+    double s = 1.0;
+    for (int it = 0; it < 200; it++) {
+        double g = hs_muscle_contraction(m, d, i, s, 0.0, 0.0, 1);
+        if (g > 0.0) lo = s; else hi = s;
+        if (fabs(g) < 1e-13 || hi - lo < 1e-15) { *s_out = s; return HS_OK; }
+        double gs = d->mus[i].g_s, sn = s - g / gs;
+        s = (gs < 0.0 && sn > lo && sn < hi) ? sn : 0.5 * (lo + hi);
+    }
+    *s_out = s;
+    return HS_OK;
+}
+
+int hs_passive_start(const hs_model *m, hs_data *d, const double *q, double *x) {
+    int nq = m->nq, nm = m->nmus;
+    if (!q) q = m->q_start;
+    if (!hs_all_finite(q, nq)) return HS_ERR_NONFINITE;
+    memset(x, 0, sizeof(double) * m->nx);
+    memcpy(x, q, sizeof(double) * nq);
+    hs_muscle_paths(m, d, q, 0);
+    for (int i = 0; i < nm; i++) {
+        int rc = balance_muscle(m, d, i, &x[2 * nq + i]);
+        if (rc) return rc;
+    }
+    return HS_OK;
+}

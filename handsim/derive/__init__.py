@@ -1,0 +1,1 @@
+"""Derivation of the model JSON from myo-sim."""

@@ -1,0 +1,217 @@
+"""Pose myo-sim's right arm as in the paper and define the base (forearm) frame.
+
+The paper locks the humerus at 50 deg elevation in the sagittal plane and the elbow at
+130 deg flexion so that the forearm points up (ASL finger-spelling posture).  The hand's
+dynamics only see this posture through the direction of gravity in the forearm frame,
+so what is measured here ends up in `gravity` and in `source` of the model JSON.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import mujoco
+import numpy as np
+from scipy.optimize import brentq, minimize_scalar
+
+from . import myosim
+
+SHOULDER_ELEVATION = np.deg2rad(50.0)
+ELBOW_FLEXION = np.deg2rad(130.0)     # 2.2689 rad, just inside myo-sim's 2.269 limit
+TILT_LIMIT_DEG = 5.0                  # larger forearm tilts are removed by a base rotation
+
+ARM_JOINTS = ("elv_angle_r", "shoulder_elv_r", "shoulder_rot_r", "elbow_flexion_r", "pro_sup_r")
+
+
+@dataclass
+class Posture:
+    arm: dict                      # myo-sim arm joint -> value (rad)
+    qpos: np.ndarray               # full myo-sim qpos, hand joints at 0, couplings applied
+    anterior_world: np.ndarray     # MuJoCo world axis pointing forward
+    left_world: np.ndarray
+    forearm_before_deg: float
+    forearm_after_deg: float
+    tilt: np.ndarray               # minimal rotation applied to the body (world coords)
+    world_from_base: np.ndarray    # columns: base axes in MuJoCo world coordinates
+    base_origin_world: np.ndarray  # wrist joint centre
+    palm_normal_base: np.ndarray
+    palm_faces: str
+    notes: dict = field(default_factory=dict)
+
+
+def apply_couplings(model: mujoco.MjModel, qpos: np.ndarray) -> None:
+    """Satisfy myo-sim's joint equality constraints (the shoulder rhythm) in place.
+
+    MuJoCo's joint equality is q1 - q1_ref = sum_k c_k (q2 - q2_ref)^k with the references
+    qpos0; setting qpos alone would leave the scapula and clavicle where they were."""
+    for e in range(model.neq):
+        if not model.eq_active0[e]:
+            continue
+        if model.eq_type[e] != mujoco.mjtEq.mjEQ_JOINT:
+            raise NotImplementedError("only joint equality constraints are expected in myo-sim's arm")
+        a1 = model.jnt_qposadr[model.eq_obj1id[e]]
+        c = model.eq_data[e][:5]
+        if model.eq_obj2id[e] < 0:
+            qpos[a1] = model.qpos0[a1] + c[0]
+            continue
+        a2 = model.jnt_qposadr[model.eq_obj2id[e]]
+        # couplings are chained only through independent joints in myo-sim, so one pass is enough
+        if any(model.jnt_qposadr[model.eq_obj1id[k]] == a2 for k in range(model.neq)):
+            raise NotImplementedError("chained joint couplings")
+        x = qpos[a2] - model.qpos0[a2]
+        qpos[a1] = model.qpos0[a1] + c[0] + x * (c[1] + x * (c[2] + x * (c[3] + x * c[4])))
+
+
+def arm_qpos(model: mujoco.MjModel, arm: dict) -> np.ndarray:
+    qpos = model.qpos0.copy()
+    for name, value in arm.items():
+        qpos[myosim.qadr(model, name)] = value
+    apply_couplings(model, qpos)
+    return qpos
+
+
+def _kin(model, data, arm):
+    data.qpos[:] = arm_qpos(model, arm)
+    mujoco.mj_kinematics(model, data)
+
+
+def _unit(v):
+    return v / np.linalg.norm(v)
+
+
+def anatomical_axes(model, data):
+    """Which MuJoCo world axes are anterior and left (z is up).
+
+    The right shoulder lies to the subject's right of the torso's midline; with z up
+    and a right-handed world, anterior = left x up."""
+    _kin(model, data, {})
+    lateral = data.xpos[myosim.body_id(model, "humerus_r")] - data.xpos[myosim.body_id(model, "torso")]
+    lateral[2] = 0.0
+    k = int(np.argmax(np.abs(lateral)))
+    left = np.zeros(3)
+    left[k] = -np.sign(lateral[k])          # the right arm sits on the -left side
+    anterior = np.cross(left, [0.0, 0.0, 1.0])
+    return anterior, left
+
+
+def _humerus_dir(model, data, arm):
+    _kin(model, data, arm)
+    sh = data.xanchor[myosim.joint_id(model, "shoulder_elv_r")]
+    el = data.xanchor[myosim.joint_id(model, "elbow_flexion_r")]
+    return _unit(el - sh)
+
+
+def _elbow_axis(model, data, arm):
+    _kin(model, data, arm)
+    return data.xaxis[myosim.joint_id(model, "elbow_flexion_r")].copy()
+
+
+def forearm_axis(model, data, arm) -> tuple[np.ndarray, np.ndarray]:
+    """Elbow joint centre -> wrist joint centre (unit), and the wrist centre."""
+    _kin(model, data, arm)
+    el = data.xanchor[myosim.joint_id(model, "elbow_flexion_r")]
+    wr = data.xanchor[myosim.joint_id(model, "deviation_r")].copy()
+    return _unit(wr - el), wr
+
+
+def palm_normal(model, data, arm) -> np.ndarray:
+    """Palmar direction (world): where the middle fingertip moves when its MCP flexes from
+    q = 0, made perpendicular to the hand's long axis.  Anatomical, and independent of any
+    guess about the meshes' own axes."""
+    _kin(model, data, arm)
+    j = myosim.joint_id(model, "mcp3_flexion_r")
+    tip = data.xpos[myosim.body_id(model, "distph3_r")]
+    wrist = data.xanchor[myosim.joint_id(model, "deviation_r")]
+    v = np.cross(data.xaxis[j], tip - data.xanchor[j])
+    long_axis = _unit(tip - wrist)
+    return _unit(v - np.dot(v, long_axis) * long_axis)
+
+
+def rotation_between(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Minimal rotation taking unit vector a onto unit vector b (Rodrigues)."""
+    v = np.cross(a, b)
+    s, c = np.linalg.norm(v), float(np.dot(a, b))
+    if s < 1e-15:
+        return np.eye(3)
+    k = v / s
+    K = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
+    ang = np.arctan2(s, c)
+    return np.eye(3) + np.sin(ang) * K + (1 - np.cos(ang)) * K @ K
+
+
+def describe_direction(v_base: np.ndarray) -> str:
+    names = {0: ("anterior", "posterior"), 1: ("left (medial)", "right (lateral)"), 2: ("up", "down")}
+    order = np.argsort(-np.abs(v_base))
+    main = order[0]
+    word = names[main][0 if v_base[main] > 0 else 1]
+    off = np.degrees(np.arccos(min(1.0, abs(v_base[main]))))
+    second = order[1]
+    side = names[second][0 if v_base[second] > 0 else 1]
+    return (f"{word}, {off:.1f} deg off toward {side} "
+            f"(base frame [{v_base[0]:.3f}, {v_base[1]:.3f}, {v_base[2]:.3f}])")
+
+
+def solve_posture(model: mujoco.MjModel) -> Posture:
+    data = mujoco.MjData(model)
+    anterior, left = anatomical_axes(model, data)
+    arm = {"elv_angle_r": np.deg2rad(90.0), "shoulder_elv_r": SHOULDER_ELEVATION,
+           "shoulder_rot_r": 0.0, "elbow_flexion_r": ELBOW_FLEXION, "pro_sup_r": 0.0}
+    jr = lambda n: model.jnt_range[myosim.joint_id(model, n)]
+
+    # Plane of elevation: the humerus must lie in the sagittal plane (no left/right
+    # component).  Shoulder rotation: the elbow axis as close as it gets to the
+    # left-right axis (perpendicular to the sagittal plane).  Each barely moves the
+    # other's target, so alternate until both settle.
+    for _ in range(50):
+        old = (arm["elv_angle_r"], arm["shoulder_rot_r"])
+        f = lambda a: float(np.dot(_humerus_dir(model, data, {**arm, "elv_angle_r": a}), left))
+        arm["elv_angle_r"] = brentq(f, np.deg2rad(45), np.deg2rad(135), xtol=1e-14)
+        g = lambda r: -abs(float(np.dot(_elbow_axis(model, data, {**arm, "shoulder_rot_r": r}), left)))
+        lo, hi = jr("shoulder_rot_r")
+        arm["shoulder_rot_r"] = minimize_scalar(g, bounds=(lo, hi), method="bounded",
+                                                options={"xatol": 1e-12}).x
+        if max(abs(old[0] - arm["elv_angle_r"]), abs(old[1] - arm["shoulder_rot_r"])) < 1e-11:
+            break
+    humerus = _humerus_dir(model, data, arm)
+    elbow_ax = _elbow_axis(model, data, arm)
+
+    # Forearm rotation: the palm faces forward, as in ASL finger-spelling, and as the paper's
+    # test implies (wrist flexion makes "the hand drop forward").  Maximise palm . anterior.
+    lo, hi = jr("pro_sup_r")
+    h = lambda p: -float(np.dot(palm_normal(model, data, {**arm, "pro_sup_r": p}), anterior))
+    best = minimize_scalar(h, bounds=(lo, hi), method="bounded", options={"xatol": 1e-12}).x
+    # the best palm direction may lie past myo-sim's range: then use the limit itself
+    for bound in (lo, hi):
+        if abs(best - bound) < 1e-5:
+            best = bound
+    arm["pro_sup_r"] = float(best)
+
+    fa, wrist = forearm_axis(model, data, arm)
+    up = np.array([0.0, 0.0, 1.0])
+    before = float(np.degrees(np.arccos(np.clip(fa @ up, -1, 1))))
+    tilt = rotation_between(fa, up) if before > TILT_LIMIT_DEG else np.eye(3)
+    after = float(np.degrees(np.arccos(np.clip((tilt @ fa) @ up, -1, 1))))
+    # base axes (x anterior, y left, z up) live in the tilt-corrected world; the body was
+    # rotated by `tilt`, so in MuJoCo's world they are tilt^T times the world's own axes.
+    heading = np.column_stack([anterior, left, up])
+    world_from_base = tilt.T @ heading
+    pn = world_from_base.T @ palm_normal(model, data, arm)
+
+    qpos = arm_qpos(model, arm)
+    notes = {
+        "world_axes": (f"MuJoCo world: z up, anterior = {_axis_name(anterior)}, "
+                       f"left = {_axis_name(left)}"),
+        "humerus_from_down_deg": float(np.degrees(np.arccos(-humerus[2]))),
+        "humerus_off_sagittal_deg": float(np.degrees(np.arcsin(abs(humerus @ left)))),
+        "elbow_axis_off_lateral_deg": float(np.degrees(np.arccos(abs(elbow_ax @ left)))),
+        "forearm_axis_world": fa.tolist(),
+    }
+    return Posture(arm={k: float(v) for k, v in arm.items()}, qpos=qpos, anterior_world=anterior,
+                   left_world=left, forearm_before_deg=before, forearm_after_deg=after, tilt=tilt,
+                   world_from_base=world_from_base, base_origin_world=wrist, palm_normal_base=pn,
+                   palm_faces=describe_direction(pn), notes=notes)
+
+
+def _axis_name(v):
+    k = int(np.argmax(np.abs(v)))
+    return ("+" if v[k] > 0 else "-") + "xyz"[k]

@@ -1,0 +1,249 @@
+"""The hand model in Python: a ctypes binding to the compiled C core.
+
+``load_model("hand24")`` reads ``handsim/data/hand24.json``, compiles the core with the
+model's tables (once; cached), and returns a :class:`Model` whose methods call the same C
+functions the FMU runs. A Model holds one core data instance: use one Model per thread.
+"""
+from __future__ import annotations
+
+import ctypes
+import json
+from pathlib import Path
+
+import numpy as np
+
+from . import build
+from ._paths import DATA_DIR
+
+_ERRORS = {
+    -1: "the model tables are inconsistent",
+    -2: "a non-finite number in the input or the result",
+    -3: "the step's linear system is singular",
+    -4: "an argument or the resulting state is outside its domain (diverged step, h <= 0 or s <= 0)",
+    -5: "an iterative solve did not converge",
+}
+REQUIRED_KEYS = ("name", "dofs", "muscles", "muscle_constants", "gravity")
+TIP_NAMES = ("thumb", "index", "middle", "ring", "little")
+
+
+class ModelFileError(ValueError):
+    """A model file is missing, unreadable, or does not describe a model."""
+
+
+class CoreError(RuntimeError):
+    """The C core refused a call; ``code`` is its HS_ERR_* value."""
+
+    def __init__(self, function: str, code: int):
+        self.code = code
+        super().__init__(f"{function}: {_ERRORS.get(code, 'unknown error')} (code {code})")
+
+
+def model_path(name_or_path: str | Path) -> Path:
+    p = Path(name_or_path)
+    if p.suffix == ".json" or p.parent != Path("."):
+        return p
+    return DATA_DIR / f"{name_or_path}.json"
+
+
+def read_model_file(name_or_path: str | Path) -> tuple[dict, Path]:
+    path = model_path(name_or_path)
+    if not path.is_file():
+        available = sorted(f.stem for f in DATA_DIR.glob("*.json"))
+        raise ModelFileError(f"model file {path} does not exist (models available: {', '.join(available) or 'none'})")
+    try:
+        spec = json.loads(path.read_text())
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise ModelFileError(f"model file {path} is not valid JSON: {exc}") from None
+    if not isinstance(spec, dict):
+        raise ModelFileError(f"model file {path} does not hold a JSON object")
+    missing = [k for k in REQUIRED_KEYS if k not in spec]
+    if missing:
+        raise ModelFileError(f"model file {path} lacks {', '.join(missing)}")
+    try:
+        build.codegen.check_limits(spec)
+        for i, d in enumerate(spec["dofs"]):
+            if not -1 <= int(d["parent"]) < i:
+                raise ModelFileError(f"model file {path}: DoF {d.get('name', i)} has parent {d['parent']} not before it")
+    except (KeyError, TypeError) as exc:
+        raise ModelFileError(f"model file {path} is malformed: missing or wrong field {exc}") from None
+    return spec, path
+
+
+def _vector(name: str, value, n: int) -> np.ndarray:
+    arr = np.ascontiguousarray(value, dtype=np.float64)
+    if arr.shape != (n,):
+        raise ValueError(f"{name} must have shape ({n},), got {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        bad = int(np.flatnonzero(~np.isfinite(arr))[0])
+        raise ValueError(f"{name} has a non-finite value at index {bad}: {arr[bad]}")
+    return arr
+
+
+_P = ctypes.POINTER(ctypes.c_double)
+
+
+def _ptr(a: np.ndarray | None):
+    return None if a is None else a.ctypes.data_as(_P)
+
+
+class Model:
+    """One model (immutable parameters) with one core data instance."""
+
+    def __init__(self, spec: dict, path: Path | None = None):
+        self.spec = spec
+        self.path = path
+        self.name = spec["name"]
+        self.library_path = build.core_library(spec)
+        self._lib = ctypes.CDLL(str(self.library_path))
+        self._declare()
+        self._m = self._lib.hs_model_get()
+        self._data = ctypes.create_string_buffer(self._lib.hs_data_size())
+        self._d = ctypes.cast(self._data, ctypes.c_void_p)
+        rc = self._lib.hs_data_init(self._m, self._d)
+        if rc:
+            raise CoreError("hs_data_init", rc)
+        self.dof_names = tuple(d["name"] for d in spec["dofs"])
+        self.muscle_names = tuple(mu["name"] for mu in spec["muscles"])
+        self.nq, self.nmus = len(self.dof_names), len(self.muscle_names)
+        self.nx = 2 * self.nq + 2 * self.nmus
+        self.guid = build.codegen.model_guid(spec)
+        self.q_range = np.array([d["range"] for d in spec["dofs"]], dtype=float)
+        self.q_pep = np.array([d["q_pep"] for d in spec["dofs"]], dtype=float)
+        self.gravity = True
+
+    def _declare(self):
+        L, vp = self._lib, ctypes.c_void_p
+        L.hs_model_get.restype = vp
+        L.hs_data_size.restype = ctypes.c_size_t
+        L.hs_data_init.argtypes = [vp, vp]
+        L.hs_residual.argtypes = [vp, vp, _P, _P, _P, _P]
+        L.hs_jacobians.argtypes = [vp, vp, _P, _P, _P, _P, _P, _P, _P]
+        L.hs_step.argtypes = [vp, vp, _P, _P, _P, _P, ctypes.c_double]
+        L.hs_passive_start.argtypes = [vp, vp, _P, _P]
+        L.hs_state_derivative.argtypes = [vp, vp, _P, _P, _P]
+        L.hs_muscle_outputs.argtypes = [vp, vp, _P, _P, _P, _P]
+        L.hs_link_poses.argtypes = [vp, vp, _P, _P, _P]
+        L.hs_multibody_terms.argtypes = [vp, vp, _P, _P, _P, _P]
+        L.hs_set_gravity.argtypes = [vp, ctypes.c_int]
+        L.hs_set_tip_force.argtypes = [vp, ctypes.c_int, _P]
+        L.hs_set_gravity.restype = None
+
+    def _check(self, fn: str, rc: int):
+        if rc:
+            raise CoreError(fn, rc)
+
+    # --- state layout -------------------------------------------------------------
+    def split(self, x):
+        """(q, qd, s, a) views of a state vector."""
+        nq, nm = self.nq, self.nmus
+        return x[:nq], x[nq:2 * nq], x[2 * nq:2 * nq + nm], x[2 * nq + nm:]
+
+    # --- settings -----------------------------------------------------------------
+    def set_gravity(self, on: bool):
+        self.gravity = bool(on)
+        self._lib.hs_set_gravity(self._d, int(bool(on)))
+
+    def set_tip_force(self, tip: str | int, force):
+        """External force (N, base frame) at a fingertip: 'thumb', 'index', ... or 0..4."""
+        index = TIP_NAMES.index(tip) if isinstance(tip, str) else int(tip)
+        if not 0 <= index < len(TIP_NAMES):
+            raise ValueError(f"tip must be one of {TIP_NAMES}, got {tip!r}")
+        f = _vector("force", force, 3)
+        self._check("hs_set_tip_force", self._lib.hs_set_tip_force(self._d, index, _ptr(f)))
+
+    # --- the model ----------------------------------------------------------------
+    def residual(self, x, xdot, u) -> np.ndarray:
+        x, xdot, u = _vector("x", x, self.nx), _vector("xdot", xdot, self.nx), _vector("u", u, self.nmus)
+        f = np.empty(self.nx)
+        self._check("hs_residual", self._lib.hs_residual(self._m, self._d, _ptr(x), _ptr(xdot), _ptr(u), _ptr(f)))
+        return f
+
+    def jacobians(self, x, xdot, u):
+        """Dense df/dx (nx, nx), df/dxdot (nx, nx), df/du (nx, nmus)."""
+        x, xdot, u = _vector("x", x, self.nx), _vector("xdot", xdot, self.nx), _vector("u", u, self.nmus)
+        fx, fxd, fu = np.empty((self.nx, self.nx)), np.empty((self.nx, self.nx)), np.empty((self.nx, self.nmus))
+        rc = self._lib.hs_jacobians(self._m, self._d, _ptr(x), _ptr(xdot), _ptr(u), None, _ptr(fx), _ptr(fxd), _ptr(fu))
+        self._check("hs_jacobians", rc)
+        return fx, fxd, fu
+
+    def step(self, x, xdot, u0, u1, h: float):
+        """One Rosenbrock step (eq 7): returns the new (x, xdot)."""
+        x = _vector("x", x, self.nx).copy()
+        xdot = _vector("xdot", xdot, self.nx).copy()
+        u0, u1 = _vector("u0", u0, self.nmus), _vector("u1", u1, self.nmus)
+        if not (np.isfinite(h) and h > 0):
+            raise ValueError(f"h must be a positive finite step in seconds, got {h!r}")
+        self._check("hs_step", self._lib.hs_step(self._m, self._d, _ptr(x), _ptr(xdot), _ptr(u0), _ptr(u1), float(h)))
+        return x, xdot
+
+    def state_derivative(self, x, u) -> np.ndarray:
+        """xdot = g(x, u): the implicit model solved for xdot (for the stiff reference)."""
+        x, u = _vector("x", x, self.nx), _vector("u", u, self.nmus)
+        xdot = np.empty(self.nx)
+        self._check("hs_state_derivative", self._lib.hs_state_derivative(self._m, self._d, _ptr(x), _ptr(u), _ptr(xdot)))
+        return xdot
+
+    def passive_start(self, q=None) -> np.ndarray:
+        """Rest state at posture q (default: relaxed extension q_pep): zero velocities and
+        activations, contraction states balanced so every contraction equation holds."""
+        x = np.empty(self.nx)
+        qv = None if q is None else _vector("q", q, self.nq)
+        self._check("hs_passive_start", self._lib.hs_passive_start(self._m, self._d, _ptr(qv), _ptr(x)))
+        return x
+
+    def muscle_outputs(self, x):
+        """(lengths (m), forces (N), moment arms (nmus, nq) in m) at state x."""
+        x = _vector("x", x, self.nx)
+        L, F, R = np.empty(self.nmus), np.empty(self.nmus), np.empty((self.nmus, self.nq))
+        self._check("hs_muscle_outputs", self._lib.hs_muscle_outputs(self._m, self._d, _ptr(x), _ptr(L), _ptr(F), _ptr(R)))
+        return L, F, R
+
+    def muscle_lengths(self, q) -> np.ndarray:
+        return self.muscle_outputs(self._state_at(q))[0]
+
+    def moment_arms(self, q) -> np.ndarray:
+        return self.muscle_outputs(self._state_at(q))[2]
+
+    def muscle_forces(self, x) -> np.ndarray:
+        return self.muscle_outputs(x)[1]
+
+    def _state_at(self, q):
+        x = np.ones(self.nx)
+        x[: self.nq] = _vector("q", q, self.nq)
+        return x
+
+    def link_poses(self, q):
+        """Link frames in the base frame: origins (nq, 3) and rotations (nq, 3, 3)."""
+        q = _vector("q", q, self.nq)
+        pos, rot = np.empty((self.nq, 3)), np.empty((self.nq, 3, 3))
+        self._check("hs_link_poses", self._lib.hs_link_poses(self._m, self._d, _ptr(q), _ptr(pos), _ptr(rot)))
+        return pos, rot
+
+    def body_poses(self, q) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+        """Pose (origin, rotation) in the base frame of every bone listed in the model."""
+        pos, rot = self.link_poses(q)
+        poses = {}
+        for b in self.spec.get("bodies", []):
+            bp, br = np.asarray(b["pos"], float), np.asarray(b["rot"], float).reshape(3, 3)
+            if b["link"] < 0:
+                poses[b["name"]] = (bp, br)
+            else:
+                k = b["link"]
+                poses[b["name"]] = (pos[k] + rot[k] @ bp, rot[k] @ br)
+        return poses
+
+    def multibody_terms(self, q, qd):
+        """Mass matrix M(q) (nq, nq) and bias ID(q, qd, 0): gravity, Coriolis, centrifugal."""
+        q, qd = _vector("q", q, self.nq), _vector("qd", qd, self.nq)
+        M, b = np.empty((self.nq, self.nq)), np.empty(self.nq)
+        self._check("hs_multibody_terms", self._lib.hs_multibody_terms(self._m, self._d, _ptr(q), _ptr(qd), _ptr(M), _ptr(b)))
+        return M, b
+
+    def __repr__(self):
+        return f"<handsim.Model {self.name}: {self.nq} DoF, {self.nmus} muscles, {self.nx} states>"
+
+
+def load_model(name_or_path: str | Path = "hand24") -> Model:
+    """Load a model by name (a JSON file in handsim/data) or by path."""
+    spec, path = read_model_file(name_or_path)
+    return Model(spec, path)
