@@ -76,15 +76,18 @@ int hs_jacobians(const hs_model *m, hs_data *d, const double *x, const double *x
     int rc = hs_evaluate(m, d, x, xdot, want);
     if (rc) return rc;
     const double *qd = x + nq, *a = x + 2 * nq + nm;
+    /* columns follow the state [q, qd, s, a]; rows follow the paper's residual
+     * [identities, multibody, activation, contraction] */
     int iq = 0, iqd = nq, is = 2 * nq, ia = 2 * nq + nm;
+    int ract = 2 * nq, rcon = 2 * nq + nm;
     if (f) {
         for (int j = 0; j < nq; j++) {
             f[iq + j] = xdot[iq + j] - qd[j];
             f[iqd + j] = d->tau_id[j] - d->tau_pas[j] - d->tau_mus[j] - d->tau_tip[j];
         }
         for (int i = 0; i < nm; i++) {
-            f[ia + i] = xdot[ia + i] - hs_activation_rate(m, u[i], a[i], NULL, NULL);
-            f[is + i] = d->mus[i].g;
+            f[ract + i] = xdot[ia + i] - hs_activation_rate(m, u[i], a[i], NULL, NULL);
+            f[rcon + i] = d->mus[i].g;
         }
     }
     if (fx) {
@@ -104,13 +107,13 @@ int hs_jacobians(const hs_model *m, hs_data *d, const double *x, const double *x
             for (int j = 0; j < mu->ncross; j++) {
                 int dof = mu->dof[j];
                 fx[(iqd + dof) * nx + is + i] = md->ma[j] * md->dF_de * mu->l_ceopt;
-                fx[(is + i) * nx + iq + dof] = -md->g_L * md->ma[j];
+                fx[(rcon + i) * nx + iq + dof] = -md->g_L * md->ma[j];
             }
-            fx[(is + i) * nx + is + i] = md->g_s;
-            fx[(is + i) * nx + ia + i] = md->g_a;
+            fx[(rcon + i) * nx + is + i] = md->g_s;
+            fx[(rcon + i) * nx + ia + i] = md->g_a;
             double d_da;
             hs_activation_rate(m, u[i], a[i], &d_da, NULL);
-            fx[(ia + i) * nx + ia + i] = -d_da;
+            fx[(ract + i) * nx + ia + i] = -d_da;
         }
     }
     if (fxdot) {
@@ -120,8 +123,8 @@ int hs_jacobians(const hs_model *m, hs_data *d, const double *x, const double *x
             for (int k = 0; k < nq; k++) fxdot[(iqd + j) * nx + iqd + k] = d->M[j * nq + k];
         }
         for (int i = 0; i < nm; i++) {
-            fxdot[(ia + i) * nx + ia + i] = 1.0;
-            fxdot[(is + i) * nx + is + i] = d->mus[i].g_sd;
+            fxdot[(ract + i) * nx + ia + i] = 1.0;
+            fxdot[(rcon + i) * nx + is + i] = d->mus[i].g_sd;
         }
     }
     if (fu) {
@@ -129,7 +132,7 @@ int hs_jacobians(const hs_model *m, hs_data *d, const double *x, const double *x
         for (int i = 0; i < nm; i++) {
             double d_du;
             hs_activation_rate(m, u[i], a[i], NULL, &d_du);
-            fu[(ia + i) * nm + i] = -d_du;
+            fu[(ract + i) * nm + i] = -d_du;
         }
     }
     return HS_OK;

@@ -1,0 +1,39 @@
+# Every target creates .venv and installs what it needs on a fresh machine.
+PYTHON ?= python3
+VENV := .venv
+PY := $(VENV)/bin/python
+STAMP := $(VENV)/.installed-stamp
+FMU := build/HandSim.fmu
+
+.PHONY: install model fmu demo test bench paper clean
+
+$(STAMP): pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install --quiet --upgrade pip
+	$(PY) -m pip install --quiet -e '.[test]'
+	touch $(STAMP)
+
+install: $(STAMP)
+
+model: $(STAMP)
+	$(PY) -m handsim.derive
+
+$(FMU): $(STAMP) build_fmu.py handsim/*.py handsim/data/hand24.json fmu_src/*.c fmu_src/*.h
+	$(PY) build_fmu.py
+
+fmu: $(FMU)
+
+demo: $(FMU)
+	$(PY) -m viewer
+
+test: $(FMU)
+	$(PY) -m pytest -q tests
+
+bench: $(FMU)
+	$(PY) -m handsim.bench
+
+paper: $(FMU)
+	$(PY) -m handsim.paper --out results/paper
+
+clean:
+	rm -rf build results

@@ -1,0 +1,255 @@
+"""The C core through its Python binding: exact Jacobians against finite differences,
+multibody terms against MuJoCo, the explicit form and the passive start, the stepper
+against the stiff reference, and the errors on bad input."""
+from __future__ import annotations
+
+import json
+
+import mujoco
+import numpy as np
+import pytest
+
+import handsim
+from handsim.excitation import PaperTest
+from handsim.reference import reference_simulate
+from handsim.simulate import rms_angle_error_deg, simulate
+
+from synthetic import mujoco_tree, random_model
+
+SYNTHETIC = [random_model(seed, nq=8, nmus=6) for seed in (11, 12)] + [random_model(13, nq=9, nmus=7, pennation=0.35)]
+
+
+@pytest.fixture(scope="module", params=[0, 1, 2])
+def synthetic(request):
+    return handsim.Model(SYNTHETIC[request.param])
+
+
+@pytest.fixture(scope="module")
+def hand():
+    return handsim.load_model("hand24")
+
+
+def random_states(model, rng, n):
+    """States covering joints beyond their range, shortening and lengthening muscles,
+    and activations at 0 and 1."""
+    base = model.passive_start()
+    lo, hi = model.q_range[:, 0], model.q_range[:, 1]
+    for k in range(n):
+        x = base.copy()
+        span = hi - lo
+        x[: model.nq] = rng.uniform(lo - 0.15 * span, hi + 0.15 * span)
+        x[model.nq: 2 * model.nq] = rng.normal(0, 2.0, model.nq)
+        nq, nm = model.nq, model.nmus
+        x[2 * nq: 2 * nq + nm] = model.passive_start(x[:nq])[2 * nq: 2 * nq + nm] * rng.uniform(0.9, 1.1, nm)
+        x[2 * nq + nm:] = rng.choice([0.0, 1.0, 0.3], nm) if k % 2 == 0 else rng.uniform(0, 1, nm)
+        xdot = rng.normal(0, 1.0, model.nx)
+        xdot[2 * nq: 2 * nq + nm] = rng.choice([-1.0, 1.0], nm) * rng.uniform(0.05, 3.0, nm)  # both directions
+        u = rng.uniform(0, 1, nm)
+        yield x, xdot, u
+
+
+def central_difference(fun, v, eps):
+    cols = []
+    for k in range(len(v)):
+        vp, vm = v.copy(), v.copy()
+        vp[k] += eps
+        vm[k] -= eps
+        cols.append((fun(vp) - fun(vm)) / (2 * eps))
+    return np.array(cols).T
+
+
+def assert_rowwise_close(name, exact, fds, rtol=1e-5):
+    """Each row within rtol of that row's largest entry (rows differ by orders of
+    magnitude: a distal phalanx's equation is a million times smaller than the wrist's).
+    `fds` holds finite differences at several steps; a row passes if one of them agrees
+    (a small row can be lost in the round-off of a large residual at one step, or in the
+    truncation error at another; a wrong Jacobian disagrees with all)."""
+    errs = []
+    for fd in fds:
+        scale = np.maximum(np.abs(fd).max(axis=1, keepdims=True), 1e-12 * np.abs(fd).max())
+        errs.append(np.abs(exact - fd) / scale)
+    best = np.argmin([e.max(axis=1) for e in errs], axis=0)
+    err = np.array([errs[b][r] for r, b in enumerate(best)])
+    i, j = np.unravel_index(np.argmax(err), err.shape)
+    fd = fds[best[i]]
+    assert err.max() <= rtol, f"{name}[{i},{j}]: exact {exact[i, j]:.10g} vs finite difference {fd[i, j]:.10g}"
+
+
+def check_jacobians(model, seed, n=3):
+    rng = np.random.default_rng(seed)
+    for x, xdot, u in random_states(model, rng, n):
+        fx, fxdot, fu = model.jacobians(x, xdot, u)
+        fd = lambda fun, v, steps: [central_difference(fun, v, e) for e in steps]  # noqa: E731
+        assert_rowwise_close("df/dx", fx, fd(lambda v: model.residual(v, xdot, u), x, (1e-5, 1e-7)))
+        assert_rowwise_close("df/dxdot", fxdot, fd(lambda v: model.residual(x, v, u), xdot, (1e-3, 1e-5)))
+        assert_rowwise_close("df/du", fu, fd(lambda v: model.residual(x, xdot, v), u, (1e-5, 1e-7)))
+
+
+def test_synthetic_jacobians_match_finite_differences(synthetic):
+    synthetic.set_tip_force("index", [0.8, -0.4, 1.2])
+    try:
+        check_jacobians(synthetic, seed=1)
+    finally:
+        synthetic.set_tip_force("index", [0, 0, 0])
+
+
+def test_hand_jacobians_match_finite_differences(hand):
+    check_jacobians(hand, seed=2, n=4)
+
+
+def test_jacobian_check_detects_a_wrong_jacobian(synthetic):
+    """The finite-difference comparison is sharp enough to see a 1e-4 error."""
+    rng = np.random.default_rng(3)
+    x, xdot, u = next(random_states(synthetic, rng, 1))
+    fx, _, _ = synthetic.jacobians(x, xdot, u)
+    fds = [central_difference(lambda v: synthetic.residual(v, xdot, u), x, e) for e in (1e-5, 1e-7)]
+    assert_rowwise_close("df/dx", fx, fds)
+    bad = fx.copy()
+    row = synthetic.nq + 2
+    bad[row, np.argmax(np.abs(bad[row]))] *= 1 + 1e-4
+    with pytest.raises(AssertionError):
+        assert_rowwise_close("df/dx", bad, fds)
+
+
+def compare_with_mujoco(model, mj, qpos_index, rng, n=5, rtol=1e-9):
+    data = mujoco.MjData(mj)
+    for _ in range(n):
+        q = rng.uniform(model.q_range[:, 0], model.q_range[:, 1])
+        qd = rng.normal(0, 3.0, model.nq)
+        M, bias = model.multibody_terms(q, qd)
+        data.qpos[:] = mj.qpos0
+        data.qvel[:] = 0
+        data.qpos[qpos_index] = q
+        data.qvel[qpos_index] = qd
+        mujoco.mj_forward(mj, data)
+        Mfull = np.zeros((mj.nv, mj.nv))
+        mujoco.mj_fullM(mj, data, Mfull)
+        Mj = Mfull[np.ix_(qpos_index, qpos_index)]
+        bj = data.qfrc_bias[qpos_index]
+        assert np.abs(M - Mj).max() <= rtol * np.abs(Mj).max()
+        # rows of the fingers are tiny: compare each entry relative to its row and column scale
+        scale = np.sqrt(np.outer(np.diag(Mj), np.diag(Mj)))
+        assert np.all(np.abs(M - Mj) <= 1e-8 * scale + 1e-300)
+        assert np.abs(bias - bj).max() <= rtol * np.abs(bj).max()
+
+
+def test_synthetic_multibody_matches_mujoco(synthetic):
+    mj = mujoco_tree(synthetic.spec)
+    compare_with_mujoco(synthetic, mj, list(range(synthetic.nq)), np.random.default_rng(4))
+
+
+def test_hand_multibody_matches_mujoco(hand):
+    from handsim.derive import mujoco_reference_model
+
+    mj, qpos_index = mujoco_reference_model(hand.spec)
+    compare_with_mujoco(hand, mj, list(qpos_index), np.random.default_rng(5))
+    hand.set_gravity(False)
+    try:
+        _, b0 = hand.multibody_terms(hand.q_pep, np.zeros(hand.nq))
+        assert np.abs(b0).max() == 0.0
+    finally:
+        hand.set_gravity(True)
+
+
+def test_passive_start_balances_every_contraction(hand):
+    x = hand.passive_start()
+    q, qd, s, a = hand.split(x)
+    assert np.array_equal(q, hand.q_pep) and not qd.any() and not a.any()
+    f = hand.residual(x, np.zeros(hand.nx), np.zeros(hand.nmus))
+    assert np.abs(f[2 * hand.nq + hand.nmus:]).max() < 1e-10   # contraction rows
+    assert np.all((s > 0.3) & (s < 2.0)), s
+
+
+def test_state_derivative_solves_the_residual(hand):
+    rng = np.random.default_rng(6)
+    for x, _, u in random_states(hand, rng, 3):
+        xdot = hand.state_derivative(x, u)
+        f = hand.residual(x, xdot, u)
+        assert np.abs(f).max() < 1e-9
+
+
+def test_stepper_error_falls_with_h_on_a_synthetic_model():
+    model = handsim.Model(random_model(21, nq=6, nmus=5))
+    exc = PaperTest(model.nmus)
+    x0 = model.passive_start(np.full(model.nq, 0.1))
+    t_ref = np.arange(0, 1201) * 1e-3
+    xr, _ = reference_simulate(model, exc, t_ref, x0=x0, rtol=1e-9, atol=1e-11)
+    errors = []
+    for h in (1e-3, 2.5e-4):
+        t, xs = simulate(model, exc, 1.2, h, x0=x0)
+        errors.append(rms_angle_error_deg(model, xs[:: int(round(1e-3 / h))], xr))
+    assert errors[1] < 0.5 * errors[0], errors
+
+
+@pytest.fixture(scope="module")
+def paper_runs(hand):
+    exc = PaperTest(hand.nmus)
+    t, xs = simulate(hand, exc, exc.duration, 1e-3)
+    xr, stats = reference_simulate(hand, exc, t, rtol=1e-8)
+    return t, xs, xr
+
+
+def test_paper_test_follows_the_reference(hand, paper_runs):
+    t, xs, xr = paper_runs
+    assert rms_angle_error_deg(hand, xs, xr) < 1.0
+
+
+def test_paper_test_behaviour(hand, paper_runs):
+    """The wrist falls under gravity and stays down; the fingers flex toward a fist while
+    excited and relax after (paper figure 2)."""
+    t, xs, _ = paper_runs
+    names = hand.dof_names
+    flexion = xs[:, names.index("flexion")]
+    # the hand drops: the wrist moves well away from straight and stays there
+    drop = flexion[t >= 3.5]
+    assert np.abs(drop).min() > np.radians(20), np.degrees(drop[[0, -1]])
+    assert np.abs(flexion[-1]) > np.radians(20)
+    fingers = [names.index(f"pm{n}_flexion") for n in (2, 3, 4, 5)]
+    at_rest = xs[0, fingers]
+    excited = xs[np.searchsorted(t, 1.0), fingers]
+    end = xs[-1, fingers]
+    assert np.all(excited - at_rest > np.radians(20)), np.degrees(excited - at_rest)
+    assert np.all(end < excited - np.radians(10)), np.degrees(end - excited)
+
+
+# ---- bad input ---------------------------------------------------------------------
+
+def test_wrong_shapes_and_nan_name_the_argument(hand):
+    x = hand.passive_start()
+    xdot, u = np.zeros(hand.nx), np.zeros(hand.nmus)
+    with pytest.raises(ValueError, match=r"xdot must have shape \(92,\)"):
+        hand.residual(x, np.zeros(91), u)
+    with pytest.raises(ValueError, match=r"^u must have shape"):
+        hand.jacobians(x, xdot, np.zeros(25))
+    bad = x.copy()
+    bad[5] = np.nan
+    with pytest.raises(ValueError, match=r"^x has a non-finite value at index 5"):
+        hand.step(bad, xdot, u, u, 1e-3)
+    with pytest.raises(ValueError, match=r"^u1 has a non-finite"):
+        hand.step(x, xdot, u, np.full(hand.nmus, np.inf), 1e-3)
+    with pytest.raises(ValueError, match="h must be a positive"):
+        hand.step(x, xdot, u, u, 0.0)
+    with pytest.raises(ValueError, match=r"^q must have shape"):
+        hand.passive_start(np.zeros(3))
+
+
+def test_diverging_step_raises_and_keeps_the_state(hand):
+    x = hand.passive_start()
+    x[hand.nq + 7] = 5e4   # an absurd joint velocity: the step lands far outside any range
+    x0, xdot = x.copy(), np.zeros(hand.nx)
+    with pytest.raises(handsim.CoreError, match="hs_step"):
+        hand.step(x, xdot, np.zeros(hand.nmus), np.zeros(hand.nmus), 1e-3)
+    assert np.array_equal(x, x0)
+
+
+def test_missing_and_corrupt_model_files(tmp_path):
+    with pytest.raises(handsim.ModelFileError, match="nohand.json does not exist"):
+        handsim.load_model("nohand")
+    corrupt = tmp_path / "corrupt.json"
+    corrupt.write_text('{"name": "x", "dofs": [')
+    with pytest.raises(handsim.ModelFileError, match="corrupt.json is not valid JSON"):
+        handsim.load_model(corrupt)
+    partial = tmp_path / "partial.json"
+    partial.write_text(json.dumps({"name": "x", "dofs": []}))
+    with pytest.raises(handsim.ModelFileError, match="partial.json lacks muscles"):
+        handsim.load_model(partial)
