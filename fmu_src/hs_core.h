@@ -36,6 +36,14 @@ HS_API int hs_jacobians(const hs_model *m, hs_data *d, const double *x, const do
  * is the excitation at t_n + h.  On error x and xdot are left unchanged. */
 HS_API int hs_step(const hs_model *m, hs_data *d, double *x, double *xdot,
                    const double *u0, const double *u1, double h);
+/* nsteps steps of hs_step with excitations u ((nsteps+1) x nmus, u[k] at t_k); the
+ * state after step k goes to trajectory[k] (nsteps x nx) unless trajectory is NULL.
+ * Stops at the first failing step, x and xdot holding the last good state. */
+HS_API int hs_simulate(const hs_model *m, hs_data *d, double *x, double *xdot, const double *u,
+                       int nsteps, double h, double *trajectory);
+/* The residual's parts and every Jacobian block the step needs, in structured form in d
+ * (what one step evaluates before its linear solve). */
+HS_API int hs_linearize(const hs_model *m, hs_data *d, const double *x, const double *xdot);
 /* Rest state at posture q (NULL: the model's start posture): zero velocities and
  * activations, each contraction state solved so its force balance holds. */
 HS_API int hs_passive_start(const hs_model *m, hs_data *d, const double *q, double *x);

@@ -165,3 +165,18 @@ int hs_passive_start(const hs_model *m, hs_data *d, const double *q, double *x) 
     }
     return HS_OK;
 }
+
+int hs_simulate(const hs_model *m, hs_data *d, double *x, double *xdot, const double *u,
+                int nsteps, double h, double *trajectory) {
+    int nx = m->nx, nm = m->nmus;
+    for (int k = 0; k < nsteps; k++) {
+        int rc = hs_step(m, d, x, xdot, u + (size_t)k * nm, u + (size_t)(k + 1) * nm, h);
+        if (rc) return rc;
+        if (trajectory) memcpy(trajectory + (size_t)k * nx, x, sizeof(double) * nx);
+    }
+    return HS_OK;
+}
+
+int hs_linearize(const hs_model *m, hs_data *d, const double *x, const double *xdot) {
+    return hs_evaluate(m, d, x, xdot, 1);
+}

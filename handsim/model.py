@@ -121,6 +121,8 @@ class Model:
         L.hs_step.argtypes = [vp, vp, _P, _P, _P, _P, ctypes.c_double]
         L.hs_passive_start.argtypes = [vp, vp, _P, _P]
         L.hs_state_derivative.argtypes = [vp, vp, _P, _P, _P]
+        L.hs_simulate.argtypes = [vp, vp, _P, _P, _P, ctypes.c_int, ctypes.c_double, _P]
+        L.hs_linearize.argtypes = [vp, vp, _P, _P]
         L.hs_muscle_outputs.argtypes = [vp, vp, _P, _P, _P, _P]
         L.hs_link_poses.argtypes = [vp, vp, _P, _P, _P]
         L.hs_multibody_terms.argtypes = [vp, vp, _P, _P, _P, _P]
@@ -182,6 +184,24 @@ class Model:
         xdot = np.empty(self.nx)
         self._check("hs_state_derivative", self._lib.hs_state_derivative(self._m, self._d, _ptr(x), _ptr(u), _ptr(xdot)))
         return xdot
+
+    def simulate_steps(self, x, xdot, u_table, h: float, trajectory: bool = True):
+        """Many steps in one call to the core: u_table (nsteps+1, nmus) holds u at each
+        grid point. Returns (x, xdot, states (nsteps, nx) or None)."""
+        x = _vector("x", x, self.nx).copy()
+        xdot = _vector("xdot", xdot, self.nx).copy()
+        u = np.ascontiguousarray(u_table, dtype=np.float64)
+        if u.ndim != 2 or u.shape[1] != self.nmus or u.shape[0] < 2:
+            raise ValueError(f"u_table must have shape (nsteps+1, {self.nmus}), got {u.shape}")
+        if not np.all(np.isfinite(u)):
+            raise ValueError("u_table has a non-finite value")
+        if not (np.isfinite(h) and h > 0):
+            raise ValueError(f"h must be a positive finite step in seconds, got {h!r}")
+        n = u.shape[0] - 1
+        traj = np.empty((n, self.nx)) if trajectory else None
+        rc = self._lib.hs_simulate(self._m, self._d, _ptr(x), _ptr(xdot), _ptr(u), n, float(h), _ptr(traj))
+        self._check("hs_simulate", rc)
+        return x, xdot, traj
 
     def passive_start(self, q=None) -> np.ndarray:
         """Rest state at posture q (default: relaxed extension q_pep): zero velocities and

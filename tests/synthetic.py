@@ -26,7 +26,11 @@ def random_model(seed=0, nq=7, nmus=5, two_hinge_bodies=True, pennation=0.0) -> 
     # a depth-first tree: a root chain of 2, then branches
     parents = [-1, 0]
     while len(parents) < nq:
-        parents.append(int(rng.integers(1, len(parents))) if rng.random() < 0.4 else len(parents) - 1)
+        # depth-first order: a new link hangs from the last link or one of its ancestors
+        path = [len(parents) - 1]
+        while parents[path[-1]] > 0:
+            path.append(parents[path[-1]])
+        parents.append(path[int(rng.integers(len(path)))] if rng.random() < 0.4 else path[0])
     dofs = []
     for i, p in enumerate(parents):
         massless = two_hinge_bodies and i == 0
@@ -47,9 +51,11 @@ def random_model(seed=0, nq=7, nmus=5, two_hinge_bodies=True, pennation=0.0) -> 
         exps = [e for e in itertools.product(range(3), repeat=len(cross)) if 0 < sum(e) <= 3]
         rng.shuffle(exps)
         exps = [[0] * len(cross)] + [list(e) for e in exps[:8]]
-        coefs = [0.30 + 0.02 * k] + list(rng.normal(0, 0.004, len(exps) - 1))
-        muscles.append({"name": f"m{k}", "f_max": float(rng.uniform(50, 300)), "l_ceopt": float(rng.uniform(0.05, 0.09)),
-                        "l_slack": float(rng.uniform(0.2, 0.24)), "pennation_opt": pennation,
+        l_ceopt, l_slack = float(rng.uniform(0.05, 0.09)), float(rng.uniform(0.2, 0.24))
+        # the muscle sits near its optimal length at q = 0
+        coefs = [l_slack + l_ceopt * float(rng.uniform(0.9, 1.1))] + list(rng.normal(0, 0.004, len(exps) - 1))
+        muscles.append({"name": f"m{k}", "f_max": float(rng.uniform(50, 300)), "l_ceopt": l_ceopt,
+                        "l_slack": l_slack, "pennation_opt": pennation,
                         "dofs": cross, "exponents": exps, "coefficients": coefs})
     return {"name": f"synthetic{seed}", "gravity": [0.0, 0.0, -9.81], "dofs": dofs, "muscles": muscles,
             "muscle_constants": dict(MUSCLE_CONSTANTS), "fingertips": {"index": {"dof": nq - 1, "pos": [0.01, 0.0, 0.02]}}}
