@@ -52,6 +52,11 @@ HS_API int hs_passive_start(const hs_model *m, hs_data *d, const double *q, doub
 HS_API int hs_state_derivative(const hs_model *m, hs_data *d, const double *x, const double *u,
                                double *xdot);
 
+/* Contraction states s (nmus) balancing every muscle at rest (sdot = 0) at posture q
+ * with activations a. */
+HS_API int hs_balance_muscles(const hs_model *m, hs_data *d, const double *q, const double *a,
+                              double *s);
+
 /* Outputs at a state: muscle-tendon lengths (m), forces (N), moment arms (nmus*nq, m). */
 HS_API int hs_muscle_outputs(const hs_model *m, hs_data *d, const double *x,
                              double *length, double *force, double *moment_arm);

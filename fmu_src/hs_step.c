@@ -133,18 +133,18 @@ int hs_step(const hs_model *m, hs_data *d, double *x, double *xdot,
     return HS_OK;
 }
 
-/* Force balance of one muscle at rest (a = 0, sdot = 0): g(s) decreases in s, so a
- * bracketed Newton iteration finds its root. */
-static int balance_muscle(const hs_model *m, hs_data *d, int i, double *s_out) {
+/* Force balance of one muscle at rest (sdot = 0) with activation a: g(s) decreases in
+ * s, so a bracketed Newton iteration finds its root. */
+static int balance_muscle(const hs_model *m, hs_data *d, int i, double a, double *s_out) {
     double lo = 1e-3, hi = 5.0;
-    double glo = hs_muscle_contraction(m, d, i, lo, 0.0, 0.0, 0);
-    double ghi = hs_muscle_contraction(m, d, i, hi, 0.0, 0.0, 0);
+    double glo = hs_muscle_contraction(m, d, i, lo, 0.0, a, 0);
+    double ghi = hs_muscle_contraction(m, d, i, hi, 0.0, a, 0);
     if (!(glo > 0.0 && ghi < 0.0)) return HS_ERR_NOCONVERGE;
     double s = 1.0;
     for (int it = 0; it < 200; it++) {
-        double g = hs_muscle_contraction(m, d, i, s, 0.0, 0.0, 1);
+        double g = hs_muscle_contraction(m, d, i, s, 0.0, a, 1);
         if (g > 0.0) lo = s; else hi = s;
-        if (fabs(g) < 1e-13 || hi - lo < 1e-15) { *s_out = s; return HS_OK; }
+        if (fabs(g) < 1e-14 || hi - lo < 1e-15) break;
         double gs = d->mus[i].g_s, sn = s - g / gs;
         s = (gs < 0.0 && sn > lo && sn < hi) ? sn : 0.5 * (lo + hi);
     }
@@ -152,18 +152,25 @@ static int balance_muscle(const hs_model *m, hs_data *d, int i, double *s_out) {
     return HS_OK;
 }
 
+int hs_balance_muscles(const hs_model *m, hs_data *d, const double *q, const double *a,
+                       double *s) {
+    if (!hs_all_finite(q, m->nq) || !hs_all_finite(a, m->nmus)) return HS_ERR_NONFINITE;
+    hs_muscle_paths(m, d, q, 0);
+    for (int i = 0; i < m->nmus; i++) {
+        int rc = balance_muscle(m, d, i, a[i], &s[i]);
+        if (rc) return rc;
+    }
+    return HS_OK;
+}
+
 int hs_passive_start(const hs_model *m, hs_data *d, const double *q, double *x) {
     int nq = m->nq, nm = m->nmus;
+    double zero[HS_MAX_MUS] = {0};
     if (!q) q = m->q_start;
     if (!hs_all_finite(q, nq)) return HS_ERR_NONFINITE;
     memset(x, 0, sizeof(double) * m->nx);
     memcpy(x, q, sizeof(double) * nq);
-    hs_muscle_paths(m, d, q, 0);
-    for (int i = 0; i < nm; i++) {
-        int rc = balance_muscle(m, d, i, &x[2 * nq + i]);
-        if (rc) return rc;
-    }
-    return HS_OK;
+    return hs_balance_muscles(m, d, q, zero, x + 2 * nq);
 }
 
 int hs_simulate(const hs_model *m, hs_data *d, double *x, double *xdot, const double *u,

@@ -123,6 +123,7 @@ class Model:
         L.hs_state_derivative.argtypes = [vp, vp, _P, _P, _P]
         L.hs_simulate.argtypes = [vp, vp, _P, _P, _P, ctypes.c_int, ctypes.c_double, _P]
         L.hs_linearize.argtypes = [vp, vp, _P, _P]
+        L.hs_balance_muscles.argtypes = [vp, vp, _P, _P, _P]
         L.hs_muscle_outputs.argtypes = [vp, vp, _P, _P, _P, _P]
         L.hs_link_poses.argtypes = [vp, vp, _P, _P, _P]
         L.hs_multibody_terms.argtypes = [vp, vp, _P, _P, _P, _P]
@@ -210,6 +211,13 @@ class Model:
         qv = None if q is None else _vector("q", q, self.nq)
         self._check("hs_passive_start", self._lib.hs_passive_start(self._m, self._d, _ptr(qv), _ptr(x)))
         return x
+
+    def balance_muscles(self, q, a) -> np.ndarray:
+        """Contraction states that balance every muscle at rest at posture q, activations a."""
+        q, a = _vector("q", q, self.nq), _vector("a", a, self.nmus)
+        s = np.empty(self.nmus)
+        self._check("hs_balance_muscles", self._lib.hs_balance_muscles(self._m, self._d, _ptr(q), _ptr(a), _ptr(s)))
+        return s
 
     def muscle_outputs(self, x):
         """(lengths (m), forces (N), moment arms (nmus, nq) in m) at state x."""
