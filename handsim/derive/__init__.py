@@ -1,1 +1,13 @@
-"""Derivation of the model JSON from myo-sim."""
+"""Derivation of the model JSON (docs/model_json.md) from the installed myo-sim package.
+
+    python -m handsim.derive [--model hand24] [--out PATH]
+
+`derive(name)` builds the model dict; `mujoco_reference_model(model)` gives the matching
+MuJoCo model (same tree, same inertia) for cross-checks.
+"""
+
+from .build import derive, dumps
+from .muscles import MODELS
+from .reference import load_model_json, mujoco_reference_model
+
+__all__ = ["derive", "dumps", "MODELS", "load_model_json", "mujoco_reference_model"]

@@ -12,16 +12,13 @@ from dataclasses import dataclass, field
 
 import mujoco
 import numpy as np
-from scipy.optimize import brentq, minimize_scalar
+from scipy.optimize import brentq
 
 from . import myosim
 
 SHOULDER_ELEVATION = np.deg2rad(50.0)
 ELBOW_FLEXION = np.deg2rad(130.0)     # 2.2689 rad, just inside myo-sim's 2.269 limit
 TILT_LIMIT_DEG = 5.0                  # larger forearm tilts are removed by a base rotation
-
-ARM_JOINTS = ("elv_angle_r", "shoulder_elv_r", "shoulder_rot_r", "elbow_flexion_r", "pro_sup_r")
-
 
 @dataclass
 class Posture:
@@ -127,6 +124,27 @@ def palm_normal(model, data, arm) -> np.ndarray:
     return _unit(v - np.dot(v, long_axis) * long_axis)
 
 
+def best_joint_angle(model, data, arm, joint, vector, target, lo, hi, absolute=False) -> float:
+    """Angle of a hinge in [lo, hi] maximising (v . target), or |v . target|, where v is a
+    direction carried rigidly by the hinge.
+
+    Turning the hinge by t turns v about the hinge axis u:  v(t) . target =
+    A + B cos t + C sin t, so the optimum is found in closed form (an iterative search
+    would only resolve the flat maximum to ~1e-8 rad)."""
+    q0 = arm[joint]
+    v0 = vector()                      # evaluated at the current arm, i.e. at q0
+    u = data.xaxis[myosim.joint_id(model, joint)].copy()
+    par = np.dot(v0, u) * u
+    A = float(np.dot(par, target))
+    B = float(np.dot(v0 - par, target))
+    C = float(np.dot(np.cross(u, v0), target))
+    value = lambda q: A + B * np.cos(q - q0) + C * np.sin(q - q0)
+    peak = q0 + np.arctan2(C, B)
+    cands = [lo, hi] + [peak + k * np.pi for k in range(-3, 4) if lo <= peak + k * np.pi <= hi]
+    score = (lambda q: abs(value(q))) if absolute else value
+    return float(max(cands, key=score))
+
+
 def rotation_between(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Minimal rotation taking unit vector a onto unit vector b (Rodrigues)."""
     v = np.cross(a, b)
@@ -166,25 +184,22 @@ def solve_posture(model: mujoco.MjModel) -> Posture:
         old = (arm["elv_angle_r"], arm["shoulder_rot_r"])
         f = lambda a: float(np.dot(_humerus_dir(model, data, {**arm, "elv_angle_r": a}), left))
         arm["elv_angle_r"] = brentq(f, np.deg2rad(45), np.deg2rad(135), xtol=1e-14)
-        g = lambda r: -abs(float(np.dot(_elbow_axis(model, data, {**arm, "shoulder_rot_r": r}), left)))
+        # within +-90 deg: half a turn further the axis is aligned again, but reversed
         lo, hi = jr("shoulder_rot_r")
-        arm["shoulder_rot_r"] = minimize_scalar(g, bounds=(lo, hi), method="bounded",
-                                                options={"xatol": 1e-12}).x
-        if max(abs(old[0] - arm["elv_angle_r"]), abs(old[1] - arm["shoulder_rot_r"])) < 1e-11:
+        arm["shoulder_rot_r"] = best_joint_angle(
+            model, data, arm, "shoulder_rot_r", lambda: _elbow_axis(model, data, arm), left,
+            max(lo, -np.pi / 2), min(hi, np.pi / 2), absolute=True)
+        if max(abs(old[0] - arm["elv_angle_r"]), abs(old[1] - arm["shoulder_rot_r"])) < 1e-13:
             break
     humerus = _humerus_dir(model, data, arm)
     elbow_ax = _elbow_axis(model, data, arm)
 
     # Forearm rotation: the palm faces forward, as in ASL finger-spelling, and as the paper's
-    # test implies (wrist flexion makes "the hand drop forward").  Maximise palm . anterior.
+    # test implies (wrist flexion makes "the hand drop forward").  Maximise palm . anterior
+    # within myo-sim's range (its end, if the best direction lies beyond it).
     lo, hi = jr("pro_sup_r")
-    h = lambda p: -float(np.dot(palm_normal(model, data, {**arm, "pro_sup_r": p}), anterior))
-    best = minimize_scalar(h, bounds=(lo, hi), method="bounded", options={"xatol": 1e-12}).x
-    # the best palm direction may lie past myo-sim's range: then use the limit itself
-    for bound in (lo, hi):
-        if abs(best - bound) < 1e-5:
-            best = bound
-    arm["pro_sup_r"] = float(best)
+    arm["pro_sup_r"] = best_joint_angle(model, data, arm, "pro_sup_r",
+                                        lambda: palm_normal(model, data, arm), anterior, lo, hi)
 
     fa, wrist = forearm_axis(model, data, arm)
     up = np.array([0.0, 0.0, 1.0])

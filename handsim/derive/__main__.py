@@ -1,0 +1,42 @@
+"""python -m handsim.derive [--model hand24] [--out PATH]: write the model JSON."""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import time
+
+from . import report
+from .build import derive, dumps
+from .muscles import MODELS
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m handsim.derive", description=__doc__)
+    ap.add_argument("--model", default="hand24", choices=sorted(MODELS))
+    ap.add_argument("--out", help="output path (default: handsim/data/<model>.json)")
+    ap.add_argument("--quiet", action="store_true", help="print only the output path")
+    args = ap.parse_args(argv)
+    out = args.out or os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))),
+                                   "data", f"{args.model}.json")
+    log = (lambda msg: None) if args.quiet else (lambda msg: print(msg, flush=True))
+    t0 = time.perf_counter()
+    mj = derive(args.model, log=log)
+    text = dumps(mj)
+    os.makedirs(os.path.dirname(os.path.abspath(out)), exist_ok=True)
+    with open(out, "w") as f:
+        f.write(text)
+    if not args.quiet:
+        for block in (report.posture(mj), report.inertia_table(mj), report.fit_table(mj),
+                      report.table2(mj)):
+            print()
+            print(block)
+        print(f"\nwrote {out} ({len(text)} bytes) in {time.perf_counter() - t0:.1f} s")
+    else:
+        print(out)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,118 @@
+"""Which muscles each model has, their myo-sim names, MuJoCo parameters and the paper's
+Table 2 (which DoFs each muscle crosses)."""
+
+from __future__ import annotations
+
+import mujoco
+
+# The 24 extrinsic muscles of the paper's Table 1, in its order: (paper name, myo-sim name).
+# myo-sim numbers the digits (FDS5 = little ... FDS2 = index); the paper names them
+# L(ittle), R(ing), M(iddle), I(ndex).
+EXTRINSIC = [
+    ("ECRL", "ECRL"), ("ECRB", "ECRB"), ("ECU", "ECU"), ("FCR", "FCR"), ("FCU", "FCU"), ("PL", "PL"),
+    ("FDSL", "FDS5"), ("FDSR", "FDS4"), ("FDSM", "FDS3"), ("FDSI", "FDS2"),
+    ("FDPL", "FDP5"), ("FDPR", "FDP4"), ("FDPM", "FDP3"), ("FDPI", "FDP2"),
+    ("EDCL", "EDC5"), ("EDCR", "EDC4"), ("EDCM", "EDC3"), ("EDCI", "EDC2"),
+    ("EDM", "EDM"), ("EIP", "EIP"), ("EPL", "EPL"), ("EPB", "EPB"), ("FPL", "FPL"), ("APL", "APL"),
+]
+# myo-sim's 13 intrinsic muscles (not in the paper), named as myo-sim names them.
+INTRINSIC = [("OP", "OP")] + [(f"{m}{n}", f"{m}{n}") for n in range(2, 6) for m in ("RI", "LU_RB", "UI_UB")]
+
+MODELS = {
+    "hand24": EXTRINSIC,
+    "hand37": EXTRINSIC + INTRINSIC,
+}
+
+PENNATION_SOURCE = "none (myo-sim has no pennation)"
+
+# The paper's Table 2: DoF -> muscles crossing it (paper names).  The paper's coupled
+# "CMC digit 4 & 5 flexion" has no counterpart in myo-sim (key None).
+_ALL = [p for p, _ in EXTRINSIC]
+TABLE2 = {
+    "deviation": _ALL,
+    "flexion": _ALL,
+    "cmc_flexion": ["EPL", "EPB", "FPL", "APL"],
+    "cmc_abduction": ["EPL", "EPB", "FPL", "APL"],
+    None: ["FDSL", "FDSR", "FDPL", "FDPR", "EDCL", "EDCR", "EDM"],   # CMC 4 & 5 flexion
+    "mp_flexion": ["EPL", "EPB", "FPL"],
+    "mcp2_flexion": ["FDSI", "FDPI", "EDCI", "EIP"],
+    "mcp2_abduction": ["FDSI", "FDPI", "EDCI", "EIP"],
+    "mcp3_flexion": ["FDSM", "FDPM", "EDCM"],
+    "mcp3_abduction": ["FDSM", "FDPM", "EDCM"],
+    "mcp4_flexion": ["FDSR", "FDPR", "EDCR"],
+    "mcp4_abduction": ["FDSR", "FDPR", "EDCR"],
+    "mcp5_flexion": ["FDSL", "FDPL", "EDCL", "EDM"],
+    "mcp5_abduction": ["FDSL", "FDPL", "EDCL", "EDM"],
+    "ip_flexion": ["EPL", "FPL"],            # the paper's "PIP, digit 1"
+    "pm2_flexion": ["FDSI", "FDPI", "EDCI", "EIP"],
+    "pm3_flexion": ["FDSM", "FDPM", "EDCM"],
+    "pm4_flexion": ["FDSR", "FDPR", "EDCR"],
+    "pm5_flexion": ["FDSL", "FDPL", "EDCL", "EDM"],
+    "md2_flexion": ["FDPI", "EDCI", "EIP"],
+    "md3_flexion": ["FDPM", "EDCM"],
+    "md4_flexion": ["FDPR", "EDCR"],
+    "md5_flexion": ["FDPL", "EDCL", "EDM"],
+}
+
+
+def paper_crossings(muscle: str) -> set[str]:
+    """DoFs (our names) the paper's Table 2 says a muscle crosses, CMC 4&5 as 'cmc45_flexion'."""
+    return {("cmc45_flexion" if d is None else d) for d, ms in TABLE2.items() if muscle in ms}
+
+
+def table2_differences(crossed: dict[str, list[str]]) -> list[str]:
+    """Human-readable differences between our crossed DoFs and Table 2."""
+    out = []
+    for name, dofs in crossed.items():
+        paper = paper_crossings(name)
+        if not paper:
+            continue        # not a paper muscle (hand37's intrinsic ones)
+        ours = set(dofs)
+        if "cmc45_flexion" in paper:
+            out.append(f"{name}: paper crosses CMC 4&5 flexion, a DoF myo-sim does not have")
+        missing = sorted(paper - ours - {"cmc45_flexion"})
+        extra = sorted(ours - paper)
+        if missing:
+            out.append(f"{name}: paper crosses {', '.join(missing)}; myo-sim's path does not")
+        if extra:
+            out.append(f"{name}: myo-sim's path also crosses {', '.join(extra)}; the paper does not list it")
+    return out
+
+
+def actuator_id(model: mujoco.MjModel, name: str) -> int:
+    aid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, name)
+    if aid < 0:
+        raise KeyError(f"no actuator {name!r} in myo-sim")
+    return aid
+
+
+def tendon_of(model: mujoco.MjModel, name: str) -> int:
+    aid = actuator_id(model, name)
+    if model.actuator_trntype[aid] != mujoco.mjtTrn.mjTRN_TENDON:
+        raise ValueError(f"{name}: not driven through a tendon")
+    if model.actuator_gear[aid, 0] != 1.0:
+        raise ValueError(f"{name}: gear != 1, the tendon length would not be the muscle length")
+    return int(model.actuator_trnid[aid, 0])
+
+
+def muscle_parameters(model: mujoco.MjModel, mujoco_name: str) -> dict:
+    """F_max, L_CEopt and L_slack from a MuJoCo muscle actuator.
+
+    MuJoCo normalises fibre length as range0 + (L - lengthrange0) / L0 with
+    L0 = (lengthrange1 - lengthrange0) / (range1 - range0): L0 is the optimal fibre length
+    and the rest of the actuator length at range0 is tendon, L_slack = lr0 - range0 L0."""
+    aid = actuator_id(model, mujoco_name)
+    if model.actuator_gaintype[aid] != mujoco.mjtGain.mjGAIN_MUSCLE:
+        raise ValueError(f"{mujoco_name}: not a MuJoCo muscle")
+    g = model.actuator_gainprm[aid]
+    r0, r1, fmax = float(g[0]), float(g[1]), float(g[2])
+    lr0, lr1 = (float(x) for x in model.actuator_lengthrange[aid])
+    if fmax <= 0:
+        raise ValueError(f"{mujoco_name}: force must be given explicitly (gainprm[2] > 0)")
+    l_ceopt = (lr1 - lr0) / (r1 - r0)
+    return {"f_max": fmax, "l_ceopt": l_ceopt, "l_slack": lr0 - r0 * l_ceopt}
+
+
+def muscle_tendons(model: mujoco.MjModel, model_name: str) -> list[int]:
+    return [tendon_of(model, mj) for _, mj in MODELS[model_name]]
+

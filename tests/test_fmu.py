@@ -1,0 +1,784 @@
+"""The FMI 2.0 Co-Simulation FMU, used through fmpy exactly as a user would."""
+from __future__ import annotations
+
+import ctypes
+import math
+import re
+import shutil
+import subprocess
+import sys
+import threading
+import zipfile
+from pathlib import Path
+
+import fmpy
+import numpy as np
+import pytest
+from fmpy.fmi1 import FMICallException
+from fmpy.fmi2 import fmi2FMUstate, fmi2LastSuccessfulTime
+from fmpy.validation import validate_fmu
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from handsim import codegen, fmu_build
+from handsim import fmu as hfmu
+from handsim.build import CompileError
+from handsim.excitation import PaperTest
+from handsim.reference import reference_simulate
+from handsim.simulate import rms_angle_error_deg, simulate
+
+from conftest import REPO, Slave
+
+OK, WARNING, ERROR = 0, 1, 3
+
+
+# ---------------------------------------------------------------------------------
+# the archive and its model description
+# ---------------------------------------------------------------------------------
+
+def test_fmu_validates(hand_fmu):
+    assert validate_fmu(str(hand_fmu)) == []
+
+
+def test_archive_layout(hand_fmu, hand_spec):
+    spec, _ = hand_spec
+    md = fmpy.read_model_description(str(hand_fmu))
+    assert md.fmiVersion == "2.0"
+    assert md.guid == codegen.model_guid(spec)
+    assert md.modelExchange is None
+    cs = md.coSimulation
+    assert cs.modelIdentifier == "HandSim"
+    assert cs.canHandleVariableCommunicationStepSize
+    assert cs.canGetAndSetFMUstate and cs.canSerializeFMUstate
+    with zipfile.ZipFile(hand_fmu) as zf:
+        names = set(zf.namelist())
+    assert "modelDescription.xml" in names
+    assert "binaries/linux64/HandSim.so" in names
+    listed = md.buildConfigurations[0].sourceFileSets[0].sourceFiles
+    assert set(listed) == {"fmi2_hand.c", "hs_multibody.c", "hs_muscle.c", "hs_residual.c", "hs_step.c",
+                           "hs_ode.c", "hs_tables.c"}
+    for f in listed + ["hs_core.h", "hs_model.h", "hs_internal.h", "hs_fmu_config.h", "fmi2Functions.h",
+                       "fmi2FunctionTypes.h", "fmi2TypesPlatform.h"]:
+        assert f"sources/{f}" in names
+
+
+def test_variables(hand_fmu, hand_spec):
+    spec, _ = hand_spec
+    md = fmpy.read_model_description(str(hand_fmu))
+    by_name = {v.name: v for v in md.modelVariables}
+    vrs = [v.valueReference for v in md.modelVariables]
+    assert len(set(vrs)) == len(vrs)          # unique over all types
+    dofs = [d["name"] for d in spec["dofs"]]
+    muscles = [m["name"] for m in spec["muscles"]]
+    q_start = codegen.start_posture(spec)
+    for m in muscles:
+        e = by_name[f"excitation.{m}"]
+        assert (e.causality, e.variability, e.type) == ("input", "continuous", "Real")
+        assert (float(e.min), float(e.max), float(e.start)) == (0.0, 1.0, 0.0)
+        assert by_name[f"activation.{m}"].causality == "output"
+        f = by_name[f"force.{m}"]
+        assert (f.causality, f.unit) == ("output", "N")
+    for j, d in enumerate(dofs):
+        q = by_name[f"q.{d}"]
+        assert (q.causality, q.unit, q.displayUnit) == ("output", "rad", "deg")
+        assert (by_name[f"qd.{d}"].causality, by_name[f"qd.{d}"].unit) == ("output", "rad/s")
+        q0 = by_name[f"q0.{d}"]
+        assert (q0.causality, q0.variability, q0.unit) == ("parameter", "fixed", "rad")
+        assert float(q0.start) == q_start[j]
+    tips = [v for v in md.modelVariables if v.name.startswith("fingertip_force.")]
+    assert [v.name for v in tips] == [f"fingertip_force.{t}.{a}" for t in
+                                      ("thumb", "index", "middle", "ring", "little") for a in "xyz"]
+    assert all((v.causality, v.unit, float(v.start)) == ("input", "N", 0.0) for v in tips)
+    h = by_name["solver.h"]
+    assert (h.causality, h.variability, h.unit) == ("parameter", "fixed", "s")
+    assert float(h.start) == codegen.solver_step(spec)
+    g = by_name["gravity"]
+    assert (g.type, g.causality, g.variability, g.start) == ("Boolean", "parameter", "fixed", "true")
+    units = {u.name: u for u in md.unitDefinitions}
+    assert set(units) == {"rad", "rad/s", "N", "s"}
+    deg = {d.name: d for d in units["rad"].displayUnits}["deg"]
+    assert deg.factor == pytest.approx(180 / math.pi, rel=1e-15)
+
+
+def test_model_structure(hand_fmu, hand_spec):
+    spec, _ = hand_spec
+    md = fmpy.read_model_description(str(hand_fmu))
+    outputs = [v for v in md.modelVariables if v.causality == "output"]
+    assert [u.variable for u in md.outputs] == outputs
+    assert all(u.dependencies == [] for u in md.outputs)       # states only, no direct feedthrough
+    init = {u.variable.name: [d.name for d in u.dependencies] for u in md.initialUnknowns}
+    assert set(init) == {v.name for v in outputs}
+    dofs = [d["name"] for d in spec["dofs"]]
+    for j, d in enumerate(dofs):
+        assert init[f"q.{d}"] == [f"q0.{d}"]
+        assert init[f"qd.{d}"] == []
+    for mu in spec["muscles"]:
+        assert init[f"force.{mu['name']}"] == [f"q0.{dofs[j]}" for j in sorted(mu["dofs"])]
+        assert init[f"activation.{mu['name']}"] == []
+
+
+def test_fmpy_info_lists_variables(hand_fmu, hand_spec, capsys):
+    spec, _ = hand_spec
+    fmpy.dump(str(hand_fmu))
+    out = capsys.readouterr().out
+    assert "Co-Simulation" in out
+    assert f"excitation.{spec['muscles'][0]['name']}" in out
+    assert "input" in out and "output" in out
+
+
+def test_guid_follows_model_content(hand_spec):
+    spec, _ = hand_spec
+    changed = {**spec, "muscles": [dict(spec["muscles"][0], f_max=spec["muscles"][0]["f_max"] * 1.01)]
+               + spec["muscles"][1:]}
+    assert codegen.model_guid(changed) != codegen.model_guid(spec)
+    assert codegen.model_guid(spec) == codegen.model_guid(dict(spec))
+    assert f'guid="{codegen.model_guid(changed)}"' in fmu_build.model_description(changed)
+
+
+# ---------------------------------------------------------------------------------
+# building: command line, defaults, failures
+# ---------------------------------------------------------------------------------
+
+def test_command_line_build(other_fmu_build, other_model_file):
+    path, stdout = other_fmu_build
+    assert f"wrote {path}" in stdout
+    assert "4 muscles" in stdout and "HandSim" in stdout
+    assert validate_fmu(str(path)) == []
+
+
+def test_command_line_bad_model(tmp_path):
+    proc = subprocess.run([sys.executable, str(REPO / "build_fmu.py"), "--model", str(tmp_path / "none.json"),
+                           "--output", str(tmp_path / "x.fmu")], capture_output=True, text=True, cwd=REPO)
+    assert proc.returncode == 2
+    assert "none.json does not exist" in proc.stderr
+    assert not (tmp_path / "x.fmu").exists()
+
+
+def test_default_output_names(hand_spec):
+    spec, _ = hand_spec
+    assert fmu_build.default_output({"name": "hand24", "muscles": [{}] * 24}).name == "HandSim.fmu"
+    assert fmu_build.default_output({"name": "hand37", "muscles": [{}] * 37}).name == "HandSim37.fmu"
+    assert fmu_build.default_output({"name": "hand24", "muscles": [{}] * 24}).parent.name == "build"
+
+
+def test_failed_compile_writes_nothing(tmp_path, other_model_file):
+    src = tmp_path / "src"
+    shutil.copytree(REPO / "fmu_src", src)
+    glue = src / "fmi2_hand.c"
+    glue.write_text(glue.read_text() + "\nthis is not C;\n")
+    out = tmp_path / "HandSim.fmu"
+    out.write_bytes(b"previous")
+    with pytest.raises(CompileError, match="fmi2_hand.c"):
+        fmu_build.build_fmu(other_model_file, out, source_dir=src)
+    assert out.read_bytes() == b"previous"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["HandSim.fmu", "src"]
+
+
+# ---------------------------------------------------------------------------------
+# trajectories
+# ---------------------------------------------------------------------------------
+
+@pytest.fixture(scope="session")
+def paper_run(hand_fmu, hand_model):
+    """The paper's test through fmpy.simulate_fmu at the FMU's default solver.h, one
+    internal step per communication step."""
+    h = codegen.solver_step(hand_model.spec)
+    return h, hfmu.simulate_fmu_paper_test(hand_fmu, h=h)
+
+
+def _states(result, model):
+    q = hfmu.result_columns(result, "q", model.dof_names)
+    qd = hfmu.result_columns(result, "qd", model.dof_names)
+    a = hfmu.result_columns(result, "activation", model.muscle_names)
+    f = hfmu.result_columns(result, "force", model.muscle_names)
+    return q, qd, a, f
+
+
+def test_paper_test_matches_core_stepper(paper_run, hand_model):
+    h, res = paper_run
+    m = hand_model
+    t, xs = simulate(m, hfmu.Delayed(PaperTest(m.nmus), h), PaperTest.duration, h)
+    assert np.allclose(res["time"], t, rtol=0, atol=1e-12)
+    q, qd, a, f = _states(res, m)
+    nq, nm = m.nq, m.nmus
+    assert np.max(np.abs(q - xs[:, :nq])) < 1e-11
+    assert np.max(np.abs(qd - xs[:, nq:2 * nq])) < 1e-9 * max(1.0, np.max(np.abs(xs[:, nq:2 * nq])))
+    assert np.max(np.abs(a - xs[:, 2 * nq + nm:])) < 1e-12
+    forces = np.array([m.muscle_outputs(x)[1] for x in xs[::50]])
+    assert np.allclose(f[::50], forces, rtol=1e-9, atol=1e-9)
+
+
+@pytest.fixture(scope="session")
+def paper_reference(hand_model, paper_run):
+    h, _ = paper_run
+    ref, _ = reference_simulate(hand_model, PaperTest(hand_model.nmus), hfmu.paper_test_grid(h), rtol=1e-8)
+    return ref
+
+
+def test_paper_test_close_to_stiff_reference(paper_run, paper_reference, hand_model):
+    _, res = paper_run
+    q = hfmu.result_columns(res, "q", hand_model.dof_names)
+    assert rms_angle_error_deg(hand_model, q, paper_reference) < 1.0
+
+
+def test_fmu_built_from_its_sources_is_identical(hand_fmu, tmp_path):
+    from fmpy.build import build_platform_binary
+    unzipped = Path(fmpy.extract(str(hand_fmu), unzipdir=str(tmp_path / "rebuilt")))
+    shutil.rmtree(unzipped / "binaries")
+    (tmp_path / "cmake").mkdir()
+    build_platform_binary(unzipped, build_dir=tmp_path / "cmake")
+    assert (unzipped / "binaries" / "linux64" / "HandSim.so").is_file()
+    a = hfmu.simulate_fmu_paper_test(hand_fmu, t_end=1.2)
+    b = hfmu.simulate_fmu_paper_test(unzipped, t_end=1.2)
+    assert a.dtype == b.dtype
+    for name in a.dtype.names:
+        assert np.array_equal(a[name], b[name]), name
+
+
+# ---------------------------------------------------------------------------------
+# step semantics
+# ---------------------------------------------------------------------------------
+
+def _core_do_step(model, x, xdot, u_prev, u, H, h):
+    r = H / h
+    n = round(r) if abs(r - round(r)) <= 1e-9 and round(r) >= 1 else math.ceil(r)
+    for k in range(n):
+        x, xdot = model.step(x, xdot, u_prev if k == 0 else u, u, H / n)
+    return x, xdot, n
+
+
+def test_internal_steps_and_input_semantics(slave_factory, hand_model):
+    m = hand_model
+    s = slave_factory()
+    s.fmu.setDebugLogging(True, ["logDebug"])
+    h = 0.002
+    s.initialize(**{"solver.h": h})
+    exc = [f"excitation.{n}" for n in m.muscle_names]
+    rng = np.random.default_rng(1)
+    x, xdot = m.passive_start(), np.zeros(m.nx)
+    u_prev = np.zeros(m.nmus)
+    t = 0.0
+    plan = [(0.001, 0.3), (0.005, 0.3), (3 * h * (1 + 1e-12), None), (2.5 * h, None), (0.02, 0.0), (h, None)]
+    for H, level in plan:
+        u = np.full(m.nmus, level) if level is not None else rng.random(m.nmus)
+        s.set(exc, u)
+        del s.messages[:]
+        s.fmu.doStep(t, H)
+        x, xdot, n = _core_do_step(m, x, xdot, u_prev, u, H, h)
+        assert re.search(rf"{n} internal steps of", s.last()), s.last()
+        t += H
+        u_prev = u
+        nq, nm = m.nq, m.nmus
+        q = s.get([f"q.{d}" for d in m.dof_names])
+        a = s.get([f"activation.{n}" for n in m.muscle_names])
+        assert np.array_equal(q, x[:nq]) and np.array_equal(a, x[2 * nq + nm:])
+        assert s.fmu.getRealStatus(fmi2LastSuccessfulTime) == t
+
+
+def test_start_posture_and_gravity(slave_factory, hand_model):
+    m = hand_model
+    q0 = m.q_pep + 0.05 * np.cos(np.arange(m.nq))
+    s = slave_factory()
+    s.initialize(**{f"q0.{d}": v for d, v in zip(m.dof_names, q0)})
+    x = m.passive_start(q0)
+    assert np.array_equal(s.get([f"q.{d}" for d in m.dof_names]), x[:m.nq])
+    assert np.array_equal(s.get([f"force.{n}" for n in m.muscle_names]), m.muscle_outputs(x)[1])
+    assert s.get([f"qd.{d}" for d in m.dof_names]) == [0.0] * m.nq
+    g = slave_factory()
+    g.initialize(gravity=False)
+    assert g.fmu.getBoolean([g.vr["gravity"]]) == [0]
+    ref = slave_factory()
+    ref.initialize()
+    for slave in (g, ref):
+        slave.fmu.doStep(0.0, 0.1)
+    assert ref.get_outputs() != g.get_outputs()
+
+
+def _run(slave, inputs, H, t0=0.0):
+    """Step slave with a list of {name: value} input dicts, one per doStep of H; returns
+    all outputs after each step."""
+    out = []
+    t = t0
+    for values in inputs:
+        if values:
+            slave.set(list(values), list(values.values()))
+        slave.fmu.doStep(t, H)
+        t += H
+        out.append(slave.get_outputs())
+    return out
+
+
+H_SAFE = 0.002   # s: solver.h for random inputs (larger steps can diverge on abrupt excitation changes)
+
+
+def _inputs(model, seed, n):
+    """Random excitations (0..0.6) and an index fingertip force, one dict per doStep."""
+    rng = np.random.default_rng(seed)
+    steps = []
+    for k in range(n):
+        values = {f"excitation.{mu}": float(v) for mu, v in zip(model.muscle_names, 0.6 * rng.random(model.nmus))}
+        values["fingertip_force.index.z"] = float(rng.normal(0, 0.5))
+        steps.append(values)
+    return steps
+
+
+def test_two_instances_interleaved(slave_factory, hand_model):
+    ins_a, ins_b = _inputs(hand_model, 1, 12), _inputs(hand_model, 2, 12)
+    alone_a, alone_b = slave_factory(name="a"), slave_factory(name="b")
+    alone_a.initialize(**{"solver.h": H_SAFE})
+    alone_b.initialize(**{"solver.h": 0.001})
+    ref_a, ref_b = _run(alone_a, ins_a, 0.01), _run(alone_b, ins_b, 0.01)
+    a, b = slave_factory(name="a2"), slave_factory(name="b2")
+    a.initialize(**{"solver.h": H_SAFE})
+    b.initialize(**{"solver.h": 0.001})
+    out_a, out_b = [], []
+    for k in range(12):
+        out_a += _run(a, ins_a[k:k + 1], 0.01, t0=0.01 * k)
+        out_b += _run(b, ins_b[k:k + 1], 0.01, t0=0.01 * k)
+    assert out_a == ref_a and out_b == ref_b
+    assert ref_a != ref_b
+
+
+def test_instances_in_threads(slave_factory, hand_model):
+    inputs = [_inputs(hand_model, seed, 6) for seed in range(3)]
+    alone = []
+    for ins in inputs:
+        s = slave_factory()
+        s.initialize(**{"solver.h": H_SAFE})
+        alone.append(_run(s, ins, 0.1))
+    slaves = [slave_factory(name=f"thread{k}") for k in range(3)]
+    for s in slaves:
+        s.initialize(**{"solver.h": H_SAFE})
+    results = [None] * 3
+
+    def work(k):
+        results[k] = _run(slaves[k], inputs[k], 0.1)
+
+    threads = [threading.Thread(target=work, args=(k,)) for k in range(3)]
+    for th in threads:
+        th.start()
+    for th in threads:
+        th.join()
+    assert results == alone
+
+
+# ---------------------------------------------------------------------------------
+# FMU states
+# ---------------------------------------------------------------------------------
+
+def test_save_restore_reproduces_bit_for_bit(slave_factory, hand_model):
+    ins = _inputs(hand_model, 5, 16)
+    s = slave_factory()
+    s.initialize(**{"solver.h": H_SAFE})
+    _run(s, ins[:6], 0.01)
+    state = s.fmu.getFMUstate()
+    first = _run(s, ins[6:], 0.01, t0=0.06)
+    s.fmu.setFMUstate(state)
+    assert s.fmu.getRealStatus(fmi2LastSuccessfulTime) == pytest.approx(0.06, abs=1e-15)
+    second = _run(s, ins[6:], 0.01, t0=0.06)
+    assert first == second
+    # the same state restores into another instance of the same FMU
+    other = slave_factory(name="other")
+    other.fmu.setFMUstate(state)
+    assert _run(other, ins[6:], 0.01, t0=0.06) == first
+    s.fmu.freeFMUstate(state)
+
+
+def test_serialized_state_restores_in_fresh_instance(slave_factory, hand_model):
+    ins = _inputs(hand_model, 6, 10)
+    s = slave_factory()
+    s.initialize(**{"solver.h": 0.0015})
+    _run(s, ins[:4], 0.02)
+    state = s.fmu.getFMUstate()
+    blob = s.fmu.serializeFMUstate(state)
+    s.fmu.freeFMUstate(state)
+    expected = _run(s, ins[4:], 0.02, t0=0.08)
+    fresh = slave_factory(name="fresh")
+    restored = fresh.fmu.deSerializeFMUstate(blob)
+    fresh.fmu.setFMUstate(restored)
+    fresh.fmu.freeFMUstate(restored)
+    assert fresh.get(["solver.h"]) == [0.0015]
+    assert _run(fresh, ins[4:], 0.02, t0=0.08) == expected
+    # parameters stay fixed after the restored initialization
+    assert fresh.call("fmi2SetReal", fresh.fmu.component, *_vr_args([fresh.vr["solver.h"]], [0.001])) == ERROR
+
+
+def test_serialized_state_refused_by_other_model(slave_factory, other_fmu, tmp_path):
+    s = slave_factory()
+    s.initialize()
+    s.fmu.doStep(0.0, 0.01)
+    state = s.fmu.getFMUstate()
+    blob = s.fmu.serializeFMUstate(state)
+    s.fmu.freeFMUstate(state)
+    other = Slave(Path(fmpy.extract(str(other_fmu), unzipdir=str(tmp_path / "other"))), name="other")
+    try:
+        with pytest.raises(FMICallException) as exc:
+            other.fmu.deSerializeFMUstate(blob)
+        assert exc.value.status == ERROR
+        assert "GUID" in other.last() and s.md.guid in other.last() and other.md.guid in other.last()
+        assert "fmi2DeSerializeFMUstate" in other.last()
+    finally:
+        other.free()
+
+
+def test_corrupt_serialized_state_refused(slave_factory):
+    s = slave_factory()
+    s.initialize()
+    state = s.fmu.getFMUstate()
+    blob = bytearray(s.fmu.serializeFMUstate(state))
+    s.fmu.freeFMUstate(state)
+    cases = {
+        "magic": (lambda b: b.__setitem__(0, ord("X")), "magic"),
+        "version": (lambda b: b.__setitem__(8, 7), "format version 7"),
+        "truncated": (lambda b: b.__delitem__(slice(-8, None)), "bytes"),
+        "nonfinite": (lambda b: b.__setitem__(slice(-8, None), np.array([np.nan]).tobytes()), "corrupt"),
+    }
+    for name, (corrupt, text) in cases.items():
+        b = bytearray(blob)
+        corrupt(b)
+        with pytest.raises(FMICallException):
+            s.fmu.deSerializeFMUstate(bytes(b))
+        assert text in s.last(), (name, s.last())
+    assert s.call("fmi2DeSerializeFMUstate", s.fmu.component, b"\0" * 3, 3, ctypes.byref(fmi2FMUstate())) == ERROR
+
+
+def test_reset_restores_defaults(slave_factory, hand_model):
+    m = hand_model
+    fresh = slave_factory()
+    fresh.initialize(**{"solver.h": H_SAFE})
+    expected = _run(fresh, _inputs(m, 9, 3), 0.01)
+    s = slave_factory()
+    s.initialize(**{"solver.h": 0.0015, f"q0.{m.dof_names[0]}": 0.3, "gravity": False})
+    _run(s, _inputs(m, 8, 3), 0.01)
+    s.fmu.reset()
+    md_start = {v.name: v.start for v in s.md.modelVariables if v.start is not None}
+    real_names = [n for n in md_start if n != "gravity"]
+    assert s.get(real_names) == [float(md_start[n]) for n in real_names]
+    assert s.fmu.getBoolean([s.vr["gravity"]]) == [1]
+    s.initialize(**{"solver.h": H_SAFE})
+    assert _run(s, _inputs(m, 9, 3), 0.01) == expected
+
+
+# ---------------------------------------------------------------------------------
+# bad input: a clear error, nothing lost
+# ---------------------------------------------------------------------------------
+
+def _vr_args(vrs, values, ctype=ctypes.c_double):
+    return (ctypes.c_uint * len(vrs))(*vrs), len(vrs), (ctype * len(vrs))(*values)
+
+
+def test_nonfinite_values_refused(slave_factory, hand_model):
+    s = slave_factory()
+    c = s.fmu.component
+    mus = hand_model.muscle_names[2]
+    dof = hand_model.dof_names[1]
+    for name, old in ((f"excitation.{mus}", 0.0), ("solver.h", None), (f"q0.{dof}", None),
+                      ("fingertip_force.index.y", 0.0)):
+        old = s.get([name])[0]
+        for bad in (math.nan, math.inf, -math.inf):
+            assert s.call("fmi2SetReal", c, *_vr_args([s.vr[name]], [bad])) == ERROR
+            msg = s.last()
+            assert "fmi2SetReal" in msg and name in msg and str(bad).lower() in msg.lower(), msg
+            assert s.get([name]) == [old]
+    # a call with one bad value changes nothing at all
+    good = s.vr[f"excitation.{hand_model.muscle_names[0]}"]
+    assert s.call("fmi2SetReal", c, *_vr_args([good, s.vr[f"excitation.{mus}"]], [0.5, math.nan])) == ERROR
+    assert s.get([f"excitation.{hand_model.muscle_names[0]}"]) == [0.0]
+
+
+def test_excitation_clamped_with_warning(slave_factory, hand_model):
+    s = slave_factory()
+    c = s.fmu.component
+    mus = hand_model.muscle_names[-1]
+    for value, clamped in ((1.5, 1.0), (-0.25, 0.0)):
+        assert s.call("fmi2SetReal", c, *_vr_args([s.vr[f"excitation.{mus}"]], [value])) == WARNING
+        status, category, msg = s.messages[-1]
+        assert status == WARNING and category == "logStatusWarning"
+        assert "fmi2SetReal" in msg and f"excitation.{mus}" in msg and f"{value:g}" in msg, msg
+        assert s.get([f"excitation.{mus}"]) == [clamped]
+
+
+def test_wrong_reference_or_type_refused(slave_factory, hand_model):
+    s = slave_factory()
+    s.initialize()
+    c = s.fmu.component
+    q = s.vr[f"q.{hand_model.dof_names[0]}"]
+    exc = s.vr[f"excitation.{hand_model.muscle_names[0]}"]
+    n = len(s.md.modelVariables)
+    cases = [
+        ("fmi2SetReal", _vr_args([n + 7], [0.0]), [f"value reference {n + 7}", "unknown"]),
+        ("fmi2GetReal", _vr_args([10**6], [0.0]), ["fmi2GetReal", "1000000", "unknown"]),
+        ("fmi2SetInteger", _vr_args([exc], [1], ctypes.c_int), ["fmi2SetInteger", f"excitation.{hand_model.muscle_names[0]}", "Real"]),
+        ("fmi2GetBoolean", _vr_args([q], [0], ctypes.c_int), ["fmi2GetBoolean", f"q.{hand_model.dof_names[0]}", "Real"]),
+        ("fmi2SetReal", _vr_args([q], [0.1]), ["fmi2SetReal", f"q.{hand_model.dof_names[0]}", "output", "0.1"]),
+        ("fmi2GetReal", _vr_args([s.vr["gravity"]], [0.0]), ["fmi2GetReal", "gravity", "Boolean"]),
+        ("fmi2GetInteger", _vr_args([0], [0], ctypes.c_int), ["fmi2GetInteger", "solver.h"]),
+        ("fmi2GetString", _vr_args([1], [None], ctypes.c_char_p), ["fmi2GetString", "gravity"]),
+    ]
+    for fn, args, words in cases:
+        assert s.call(fn, c, *args) == ERROR, fn
+        for w in words:
+            assert w in s.last(), (fn, w, s.last())
+
+
+def test_parameters_fixed_after_initialization(slave_factory, hand_model):
+    s = slave_factory()
+    s.initialize()
+    c = s.fmu.component
+    dof = hand_model.dof_names[3]
+    for name, value in (("solver.h", 0.002), (f"q0.{dof}", 0.2)):
+        before = s.get([name])
+        assert s.call("fmi2SetReal", c, *_vr_args([s.vr[name]], [value])) == ERROR
+        assert name in s.last() and "fixed parameter" in s.last() and f"{value:g}" in s.last()
+        assert s.get([name]) == before
+    assert s.call("fmi2SetBoolean", c, *_vr_args([s.vr["gravity"]], [0], ctypes.c_int)) == ERROR
+    assert "gravity" in s.last() and "fixed parameter" in s.last()
+    assert s.fmu.getBoolean([s.vr["gravity"]]) == [1]
+    # inputs stay settable
+    assert s.call("fmi2SetReal", c, *_vr_args([s.vr[f"excitation.{hand_model.muscle_names[0]}"]], [0.4])) == OK
+
+
+def test_solver_step_range(slave_factory):
+    s = slave_factory()
+    c = s.fmu.component
+    default = s.get(["solver.h"])
+    for bad in (0.0, -0.001, 0.0501, 1e300):
+        assert s.call("fmi2SetReal", c, *_vr_args([s.vr["solver.h"]], [bad])) == ERROR
+        assert "solver.h" in s.last() and f"{bad:g}" in s.last(), s.last()
+        assert s.get(["solver.h"]) == default
+    assert s.call("fmi2SetReal", c, *_vr_args([s.vr["solver.h"]], [0.05])) == OK
+
+
+def test_do_step_refusals(slave_factory):
+    s = slave_factory()
+    c = s.fmu.component
+    assert s.call("fmi2DoStep", c, 0.0, 0.01, 1) == ERROR
+    assert "fmi2DoStep" in s.last() and "instantiated" in s.last()
+    s.initialize()
+    for H in (0.0, -0.01, math.nan, math.inf):
+        assert s.call("fmi2DoStep", c, 0.0, H, 1) == ERROR
+        assert "communicationStepSize" in s.last() and f"= {H:g} " in s.last(), s.last()
+    assert s.call("fmi2DoStep", c, 0.0, 1e300, 1) == ERROR
+    assert "internal steps" in s.last()
+    assert s.call("fmi2DoStep", c, 0.0, 0.01, 1) == OK
+    for t in (0.0, 0.0100001, math.nan):
+        assert s.call("fmi2DoStep", c, t, 0.01, 1) == ERROR
+        assert "currentCommunicationPoint" in s.last() and "0.01" in s.last(), s.last()
+    assert s.call("fmi2DoStep", c, 0.01 * (1 + 1e-12), 0.01, 1) == OK     # rounding is fine
+    s.fmu.terminate()
+    assert s.call("fmi2DoStep", c, 0.02, 0.01, 1) == ERROR
+    assert "terminated" in s.last()
+    assert s.call("fmi2SetReal", c, *_vr_args([s.vr["fingertip_force.thumb.x"]], [1.0])) == ERROR
+    assert "terminated" in s.last()
+
+
+def test_diverging_step_rolls_back(slave_factory, hand_model):
+    s = slave_factory()
+    s.initialize()
+    c = s.fmu.component
+    s.fmu.doStep(0.0, 0.01)
+    before = s.get_outputs()
+    state = s.fmu.getFMUstate()
+    s.set(["fingertip_force.index.x", "fingertip_force.index.z"], [1e7, -1e7])
+    assert s.call("fmi2DoStep", c, 0.01, 0.05, 1) == ERROR
+    msg = s.last()
+    assert "fmi2DoStep" in msg and "diverged" in msg and "back at t = 0.01" in msg, msg
+    assert s.get_outputs() == before
+    assert s.fmu.getRealStatus(fmi2LastSuccessfulTime) == 0.01
+    # the master restores (or not) and retries with a sane input: same as never diverged
+    s.fmu.setFMUstate(state)
+    s.fmu.freeFMUstate(state)
+    s.set(["fingertip_force.index.x", "fingertip_force.index.z"], [0.0, 0.0])
+    s.fmu.doStep(0.01, 0.05)
+    clean = slave_factory()
+    clean.initialize()
+    clean.fmu.doStep(0.0, 0.01)
+    clean.fmu.doStep(0.01, 0.05)
+    assert s.get_outputs() == clean.get_outputs()
+
+
+def test_instantiate_refusals(hand_unzipped):
+    from fmpy.fmi2 import FMU2Slave
+    from conftest import make_callbacks
+    md = fmpy.read_model_description(str(hand_unzipped))
+    messages = []
+    fmu = FMU2Slave(guid=md.guid, unzipDirectory=str(hand_unzipped), modelIdentifier="HandSim")
+    cb = make_callbacks(lambda env, name, status, cat, msg: messages.append(msg.decode()))
+    try:
+        assert fmu.fmi2Instantiate(b"x", 1, b"{wrong}", b"", ctypes.byref(cb), 0, 0) is None
+        assert "fmi2Instantiate" in messages[-1]
+        assert "fmuGUID = {wrong}" in messages[-1] and md.guid in messages[-1]
+        assert fmu.fmi2Instantiate(b"x", 0, md.guid.encode(), b"", ctypes.byref(cb), 0, 0) is None
+        assert "fmuType = 0" in messages[-1]
+        assert fmu.fmi2Instantiate(b"", 1, md.guid.encode(), b"", ctypes.byref(cb), 0, 0) is None
+        assert "instanceName" in messages[-1]
+    finally:
+        fmu.freeLibrary()
+
+
+# ---------------------------------------------------------------------------------
+# logging
+# ---------------------------------------------------------------------------------
+
+def test_logging_categories(slave_factory):
+    s = slave_factory(logging_on=True)
+    s.initialize()
+    assert any(cat == "logEvents" for _, cat, _ in s.messages)
+    s.fmu.doStep(0.0, 0.01)
+    assert not any(cat == "logDebug" for _, cat, _ in s.messages)       # debug off by default
+    s.fmu.setDebugLogging(True, ["logDebug"])
+    s.fmu.doStep(0.01, 0.01)
+    assert s.messages[-1][1] == "logDebug" and "internal steps" in s.last()
+    s.fmu.setDebugLogging(False, ["logDebug"])
+    n = len(s.messages)
+    s.fmu.doStep(0.02, 0.01)
+    assert len(s.messages) == n
+    assert s.call("fmi2SetDebugLogging", s.fmu.component, 1, 1, (ctypes.c_char_p * 1)(b"logNonsense")) == ERROR
+    assert "logNonsense" in s.last() and "fmi2SetDebugLogging" in s.last()
+    s.fmu.setDebugLogging(True, [])                                    # all categories on
+    s.fmu.doStep(0.03, 0.01)
+    assert s.messages[-1][1] == "logDebug"
+
+    quiet = slave_factory(logging_on=False)
+    quiet.initialize()
+    exc = quiet.vr[[n for n in quiet.vr if n.startswith("excitation.")][0]]
+    assert quiet.call("fmi2SetReal", quiet.fmu.component, *_vr_args([exc], [2.0])) == WARNING
+    assert quiet.messages == []                                         # loggingOn=false: silent
+    assert quiet.call("fmi2DoStep", quiet.fmu.component, 5.0, 0.01, 1) == ERROR
+    assert [st for st, _, _ in quiet.messages] == [ERROR]              # errors are always explained
+
+
+# ---------------------------------------------------------------------------------
+# fuzz: random call sequences never crash, every call returns a status
+# ---------------------------------------------------------------------------------
+
+H_VALUES = [math.nan, math.inf, -1.0, 0.0, 1e-300, 1e-3, 0.0037, 0.01, 0.05, 1e300]
+SOLVER_H_VALUES = [math.nan, -1.0, 0.0, 1e-4, 1e-3, 0.003, 0.05, 0.0500001, 1e300]
+REALS = st.one_of(st.floats(allow_nan=True, allow_infinity=True),
+                  st.sampled_from([0.0, 0.2, 1.0, 1.5, -0.5, 1e7, -1e300]))
+VRS = st.one_of(st.integers(0, 220), st.sampled_from([2**32 - 1, 10**6]))
+CATEGORIES = ["logEvents", "logStatusWarning", "logStatusError", "logDebug", "logAll", "bogus"]
+
+OPS = st.one_of(
+    st.tuples(st.just("setReal"), st.lists(st.tuples(VRS, REALS), max_size=4)),
+    st.tuples(st.just("getReal"), st.lists(VRS, max_size=4)),
+    st.tuples(st.just("setBoolean"), st.lists(st.tuples(VRS, st.integers(-2, 2)), max_size=3)),
+    st.tuples(st.just("getBoolean"), st.lists(VRS, max_size=3)),
+    st.tuples(st.just("setInteger"), st.lists(st.tuples(VRS, st.integers(-5, 5)), max_size=2)),
+    st.tuples(st.just("getString"), st.lists(VRS, max_size=2)),
+    st.tuples(st.just("setupExperiment"), REALS),
+    st.tuples(st.sampled_from(["enter", "exit", "terminate", "reset", "null", "nullComponent"])),
+    st.tuples(st.just("doStep"), st.booleans(), REALS, st.sampled_from(H_VALUES)),
+    st.tuples(st.just("doStep"), st.just(True), st.just(0.0), st.sampled_from([1e-3, 0.01, 0.05])),
+    st.tuples(st.sampled_from(["getState", "setState", "freeState"]), st.integers(0, 4)),
+    st.tuples(st.just("serialize"), st.integers(0, 4), st.integers(-1, 400), st.integers(0, 255)),
+    st.tuples(st.just("debugLogging"), st.booleans(), st.lists(st.sampled_from(CATEGORIES), max_size=3)),
+)
+
+
+@pytest.fixture(scope="module")
+def fuzz_fmu(hand_unzipped):
+    s = Slave(hand_unzipped, name="fuzz")
+    yield s
+    s.free()
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture,
+                                                                 HealthCheck.too_slow])
+@given(initialized=st.booleans(), ops=st.lists(OPS, max_size=30))
+def test_fuzz_call_sequences(fuzz_fmu, initialized, ops):
+    s = fuzz_fmu
+    fmu = s.fmu
+    h_vr = s.vr["solver.h"]
+    c = fmu.fmi2Instantiate(b"fuzz", 1, s.md.guid.encode(), b"", ctypes.byref(s.callbacks), 0, 1)
+    assert c
+    states = []
+    if initialized:
+        for fn in ("fmi2EnterInitializationMode", "fmi2ExitInitializationMode"):
+            assert getattr(fmu, fn)(c) == OK
+
+    def check(fn, *args, logs=True):
+        n = len(s.messages)
+        try:
+            status = getattr(fmu, fn)(*args)
+        except FMICallException as exc:
+            status = exc.status
+        assert status in (OK, WARNING, ERROR), (fn, status)
+        if status == ERROR and logs:
+            assert len(s.messages) > n and s.messages[-1][0] == ERROR, fn
+        return status
+
+    try:
+        for op in ops:
+            kind = op[0]
+            if kind == "setReal":
+                pairs = [(vr, SOLVER_H_VALUES[int(abs(v) * 7) % len(SOLVER_H_VALUES)]
+                          if vr == h_vr and math.isfinite(v) else v) for vr, v in op[1]]
+                check("fmi2SetReal", c, *_vr_args([p[0] for p in pairs], [p[1] for p in pairs]))
+            elif kind == "getReal":
+                check("fmi2GetReal", c, *_vr_args(op[1], [0.0] * len(op[1])))
+            elif kind == "setBoolean":
+                check("fmi2SetBoolean", c, *_vr_args([p[0] for p in op[1]], [p[1] for p in op[1]], ctypes.c_int))
+            elif kind == "getBoolean":
+                check("fmi2GetBoolean", c, *_vr_args(op[1], [0] * len(op[1]), ctypes.c_int))
+            elif kind == "setInteger":
+                check("fmi2SetInteger", c, *_vr_args([p[0] for p in op[1]], [p[1] for p in op[1]], ctypes.c_int))
+            elif kind == "getString":
+                check("fmi2GetString", c, *_vr_args(op[1], [None] * len(op[1]), ctypes.c_char_p))
+            elif kind == "setupExperiment":
+                check("fmi2SetupExperiment", c, 0, 0.0, op[1], 0, 0.0)
+            elif kind == "enter":
+                check("fmi2EnterInitializationMode", c)
+            elif kind == "exit":
+                check("fmi2ExitInitializationMode", c)
+            elif kind == "terminate":
+                check("fmi2Terminate", c)
+            elif kind == "reset":
+                check("fmi2Reset", c)
+            elif kind == "null":
+                check("fmi2GetReal", c, None, 3, None)
+                check("fmi2GetFMUstate", c, None)
+            elif kind == "nullComponent":
+                check("fmi2DoStep", None, 0.0, 0.01, 1, logs=False)
+                check("fmi2SetReal", None, *_vr_args([0], [0.001]), logs=False)
+            elif kind == "doStep":
+                _, own_time, t, H = op
+                if own_time:
+                    now = ctypes.c_double()
+                    check("fmi2GetRealStatus", c, fmi2LastSuccessfulTime, ctypes.byref(now))
+                    t = now.value
+                check("fmi2DoStep", c, t, H, 1)
+            elif kind == "getState":
+                st_ = fmi2FMUstate()
+                if check("fmi2GetFMUstate", c, ctypes.byref(st_)) == OK:
+                    states.append(st_)
+            elif kind == "setState" and states:
+                check("fmi2SetFMUstate", c, states[op[1] % len(states)])
+            elif kind == "freeState" and states:
+                st_ = states.pop(op[1] % len(states))
+                check("fmi2FreeFMUstate", c, ctypes.byref(st_))
+            elif kind == "serialize" and states:
+                _, i, pos, byte = op
+                size = ctypes.c_size_t()
+                check("fmi2SerializedFMUstateSize", c, states[i % len(states)], ctypes.byref(size))
+                buf = ctypes.create_string_buffer(size.value)
+                check("fmi2SerializeFMUstate", c, states[i % len(states)], buf, size.value)
+                raw = bytearray(buf.raw)
+                if 0 <= pos < len(raw):
+                    raw[pos] = byte
+                elif pos >= len(raw):
+                    raw = raw[: pos % (len(raw) + 1)]
+                st_ = fmi2FMUstate()
+                data = ctypes.create_string_buffer(bytes(raw), size=max(len(raw), 1))
+                if check("fmi2DeSerializeFMUstate", c, data, len(raw), ctypes.byref(st_)) == OK:
+                    states.append(st_)
+            elif kind == "debugLogging":
+                cats = (ctypes.c_char_p * max(len(op[2]), 1))(*[x.encode() for x in op[2]])
+                check("fmi2SetDebugLogging", c, int(op[1]), len(op[2]), cats)
+        # whatever happened, the instance still answers
+        check("fmi2GetReal", c, *_vr_args([0], [0.0]))
+    finally:
+        for st_ in states:
+            fmu.fmi2FreeFMUstate(c, ctypes.byref(st_))
+        fmu.fmi2FreeInstance(c)
+        del s.messages[:]
