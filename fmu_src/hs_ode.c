@@ -10,7 +10,11 @@
 #include "hs_internal.h"
 
 static int solve_sdot(const hs_model *m, hs_data *d, int i, double s, double a, double *sd_out) {
-    double sd = 0.0, lo = -1e3, hi = 1e3;   /* optimal lengths per second */
+    /* g(sdot) = g(0) - a F1 cos(phi) (F2(v) - 1) - c sdot with -A < F2 < g_max, so the
+     * root lies within |sdot| <= (|g(0)| + a (1 + A + g_max)) / c */
+    double g0 = hs_muscle_contraction(m, d, i, s, 0.0, a, 0);
+    double bound = (fabs(g0) + fabs(a) * (1.0 + m->A + m->g_max)) / m->ce_damping + 1.0;
+    double sd = 0.0, lo = -bound, hi = bound;   /* optimal lengths per second */
     for (int it = 0; it < 100; it++) {
         double g = hs_muscle_contraction(m, d, i, s, sd, a, 1);
         if (g > 0.0) lo = sd; else hi = sd;

@@ -9,6 +9,7 @@ sampled on its own step grid, the FMU runs one step behind the core stepper.
 """
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import numpy as np
@@ -60,10 +61,11 @@ class Delayed:
 
 
 def paper_test_grid(h: float, t_end: float = PaperTest.duration) -> np.ndarray:
-    """The grid k h, k = 0..n, exactly as handsim.simulate builds it."""
-    n = int(round(t_end / h))
-    if n < 1 or abs(n * h - t_end) > 1e-9 * max(1.0, t_end):
-        raise ValueError(f"t_end={t_end} is not a whole number of steps h={h}")
+    """The grid k h, k = 0..n, exactly as handsim.simulate builds it, with n the number
+    of whole steps in t_end (4 s at h = 3 ms: 1333 steps, to 3.999 s)."""
+    n = int(math.floor(t_end / h + 1e-9))
+    if n < 1:
+        raise ValueError(f"t_end={t_end} is shorter than one step h={h}")
     return np.arange(n + 1) * h
 
 
@@ -71,7 +73,8 @@ def simulate_fmu_paper_test(fmu: str | Path, h: float | None = None, t_end: floa
                             start_values: dict | None = None, **kwargs):
     """The paper's test (every excitation ramps 0 -> 1 over 0.2 s, holds to 1 s, then 0)
     through fmpy.simulate_fmu, with one internal step per communication step of h
-    (default: the FMU's solver.h). Returns fmpy's result (a structured array)."""
+    (default: the FMU's solver.h), over the whole steps of h in t_end (see
+    paper_test_grid). Returns fmpy's result (a structured array)."""
     import fmpy
 
     md = fmpy.read_model_description(str(fmu))
@@ -81,7 +84,7 @@ def simulate_fmu_paper_test(fmu: str | Path, h: float | None = None, t_end: floa
     t = paper_test_grid(h, t_end)
     table = input_table(md, PaperTest(len(exc)), t)
     values = {"solver.h": h, **(start_values or {})}
-    return fmpy.simulate_fmu(str(fmu), start_values=values, input=table, stop_time=t_end,
+    return fmpy.simulate_fmu(str(fmu), start_values=values, input=table, stop_time=float(t[-1]),
                              output_interval=h, **kwargs)
 
 

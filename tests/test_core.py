@@ -204,12 +204,15 @@ def test_paper_test_behaviour(hand, paper_runs):
     drop = flexion[t >= 3.5]
     assert np.abs(drop).min() > np.radians(20), np.degrees(drop[[0, -1]])
     assert np.abs(flexion[-1]) > np.radians(20)
-    fingers = [names.index(f"pm{n}_flexion") for n in (2, 3, 4, 5)]
+    # index, middle and ring flex at MCP and PIP, the little finger at its MCP (its PIP and
+    # DIP stay extended: EDCL and EDM outpull FDPL and FDSL with myo-sim's forces)
+    fingers = [names.index(f"{j}{n}_flexion") for n in (2, 3, 4) for j in ("mcp", "pm")]
+    fingers.append(names.index("mcp5_flexion"))
     at_rest = xs[0, fingers]
     excited = xs[np.searchsorted(t, 1.0), fingers]
     end = xs[-1, fingers]
-    assert np.all(excited - at_rest > np.radians(20)), np.degrees(excited - at_rest)
-    assert np.all(end < excited - np.radians(10)), np.degrees(end - excited)
+    assert np.all(excited - at_rest > np.radians(45)), np.degrees(excited - at_rest)
+    assert np.all(end < excited - np.radians(45)), np.degrees(end - excited)
 
 
 # ---- bad input ---------------------------------------------------------------------

@@ -197,7 +197,8 @@ def _states(result, model):
 def test_paper_test_matches_core_stepper(paper_run, hand_model):
     h, res = paper_run
     m = hand_model
-    t, xs = simulate(m, hfmu.Delayed(PaperTest(m.nmus), h), PaperTest.duration, h)
+    grid = hfmu.paper_test_grid(h)
+    t, xs = simulate(m, hfmu.Delayed(PaperTest(m.nmus), h), float(grid[-1]), h)
     assert np.allclose(res["time"], t, rtol=0, atol=1e-12)
     q, qd, a, f = _states(res, m)
     nq, nm = m.nq, m.nmus
