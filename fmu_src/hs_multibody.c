@@ -176,88 +176,176 @@ void hs_rnea(const hs_model *m, hs_data *d, const double *qd, const double *qdd,
     }
 }
 
-/* One tangent pass: derivative of ID with respect to q_k (wrt_q = 1) or qd_k (0),
- * written into column k of the row-major nq x nq matrix out.  Uses the quantities
- * stored by hs_rnea at the same (q, qd, qdd). */
-static void rnea_tangent(const hs_model *m, hs_data *d, const double *qd, const double *qdd,
-                         int k, int wrt_q, double *out) {
-    int nq = m->nq, end = d->subtree_end[k];
-    double dw[HS_MAX_DOF][3], dv[HS_MAX_DOF][3], dal[HS_MAX_DOF][3], da[HS_MAX_DOF][3];
-    double dF[HS_MAX_DOF][6];
-    for (int i = 0; i < nq; i++) out[i*nq + k] = 0.0;
-    for (int i = k; i < end; i++) {
-        const hs_dof *J = &m->dofs[i];
-        hs_link *L = &d->link[i];
-        const double *s = J->axis;
-        double t[3];
-        int add_vxs = 1;   /* add dv x S qd_i; zero for the qd_k seed since S x S = 0 */
-        if (i == k && wrt_q) {
-            /* dv = v x S;  da = -S x (X a_parent) + dv x S qd */
-            double yw[3], yv[3];
-            cross(L->w, s, dw[i]); cross(L->v, s, dv[i]);
-            cross(L->w, s, t);
-            for (int c = 0; c < 3; c++) yw[c] = L->al[c] - s[c]*qdd[i] - t[c]*qd[i];
-            cross(L->v, s, t);
-            for (int c = 0; c < 3; c++) yv[c] = L->a[c] - t[c]*qd[i];
-            cross(yw, s, dal[i]); cross(yv, s, da[i]);
-        } else if (i == k) {
-            /* dv = S;  da = v x S */
-            dw[i][0] = s[0]; dw[i][1] = s[1]; dw[i][2] = s[2];
-            dv[i][0] = dv[i][1] = dv[i][2] = 0.0;
-            cross(L->w, s, dal[i]); cross(L->v, s, da[i]);
-            add_vxs = 0;
-        } else {
-            int p = J->parent;
-            motion_to_child(L->R, J->pos, dw[p], dv[p], dw[i], dv[i]);
-            motion_to_child(L->R, J->pos, dal[p], da[p], dal[i], da[i]);
-        }
-        if (add_vxs) {
-            cross(dw[i], s, t);
-            dal[i][0] += t[0]*qd[i]; dal[i][1] += t[1]*qd[i]; dal[i][2] += t[2]*qd[i];
-            cross(dv[i], s, t);
-            da[i][0] += t[0]*qd[i]; da[i][1] += t[1]*qd[i]; da[i][2] += t[2]*qd[i];
-        }
-        /* df = I da + dv x* (I v) + v x* (I dv) */
-        double *f = dF[i], hn[3], hf[3];
-        inertia_mul(J->mass, L->mc, L->Io, dal[i], da[i], f, f + 3);
-        crossf_add(dw[i], dv[i], L->hn, L->hf, f, f + 3);
-        inertia_mul(J->mass, L->mc, L->Io, dw[i], dv[i], hn, hf);
-        crossf_add(L->w, L->v, hn, hf, f, f + 3);
-    }
-    for (int i = end - 1; i > k; i--) {
-        const hs_dof *J = &m->dofs[i];
-        out[i*nq + k] = dot(J->axis, dF[i]);
-        force_to_parent_add(d->link[i].R, J->pos, dF[i], dF[i] + 3, dF[J->parent], dF[J->parent] + 3);
-    }
-    out[k*nq + k] = dot(m->dofs[k].axis, dF[k]);
-    int p = m->dofs[k].parent;
-    if (p < 0) return;
-    /* what link k passes to its parent, and up the chain of ancestors */
-    double G[6], Gn[3], Gf[3];
-    memcpy(G, dF[k], sizeof G);
-    if (wrt_q) {
-        /* d(X^T F)/dq_k = X^T (S x* F + dF) */
-        double t[3];
-        const double *s = m->dofs[k].axis, *F = d->link[k].F;
-        cross(s, F, t); G[0] += t[0]; G[1] += t[1]; G[2] += t[2];
-        cross(s, F + 3, t); G[3] += t[0]; G[4] += t[1]; G[5] += t[2];
-    }
-    int c = k;
-    while (p >= 0) {
-        Gn[0] = Gn[1] = Gn[2] = Gf[0] = Gf[1] = Gf[2] = 0.0;
-        force_to_parent_add(d->link[c].R, m->dofs[c].pos, G, G + 3, Gn, Gf);
-        memcpy(G, Gn, sizeof Gn); memcpy(G + 3, Gf, sizeof Gf);
-        out[p*nq + k] = dot(m->dofs[p].axis, G);
-        c = p;
-        p = m->dofs[p].parent;
-    }
+/* Exact dID/dq and dID/dqd in one sweep (after hs_rnea at the same q, qd, qdd), in the
+ * spirit of Carpentier and Mansard's analytical RNEA derivatives.  Everything is taken
+ * to the base frame at its origin, where composite quantities simply add up.  With
+ * S_k the axis of joint k, v, a, F the spatial velocity, acceleration and subtree force,
+ * I^C the composite inertia, D = v x* I - I v x - (I v) xbar* (whose lower-right and
+ * upper-right 3x3 blocks vanish, leaving D11 and -2[h_f]x), and for each k
+ *   w_k = S_k x v_parent,  y_k = S_k x a_parent + v_parent x w_k:
+ *   dF_j/dq_k  = S_k x* F_k - I^C_k y_k - D_k w_k     (j = k or an ancestor)
+ *   dF_j/dqd_k = D_k S_k - 2 I^C_k w_k                 (j = k or an ancestor)
+ *   dtau_j/dq_k  = -S_j.I^C_j y_k - (D_j^T S_j).w_k    (j a descendant of k)
+ *   dtau_j/dqd_k = (D_j^T S_j).S_k - 2 S_j.I^C_j w_k   (j a descendant of k). */
+typedef struct {
+    double sw[3], sv[3];        /* joint axis as a spatial motion vector */
+    double vw[3], vv[3];        /* velocity */
+    double aw[3], av[3];        /* acceleration (gravity included) */
+    double Fn[3], Ff[3];        /* subtree force */
+    double m, c[3], Io[9];      /* composite inertia: mass, first moment, about the origin */
+    double D11[9], hf[3];       /* composite D: upper-left block and linear momentum */
+    double cn[3], cf[3];        /* I^C S */
+    double rw[3];               /* angular part of D^T S (its linear part is zero) */
+} world_link;
+
+static void motion_to_world(const double W[9], const double p[3], const double w[3],
+                            const double v[3], double ow[3], double ov[3]) {
+    double t[3];
+    mulv(W, w, ow);
+    mulv(W, v, ov);
+    cross(p, ow, t);
+    ov[0] += t[0]; ov[1] += t[1]; ov[2] += t[2];
+}
+static void force_to_world(const double W[9], const double p[3], const double n[3],
+                           const double f[3], double on[3], double of[3]) {
+    double t[3];
+    mulv(W, f, of);
+    mulv(W, n, on);
+    cross(p, of, t);
+    on[0] += t[0]; on[1] += t[1]; on[2] += t[2];
+}
+/* a x b for motion vectors */
+static void mcross(const double aw[3], const double av[3], const double bw[3], const double bv[3],
+                   double ow[3], double ov[3]) {
+    double t[3], u[3];
+    cross(aw, bw, ow);
+    cross(aw, bv, t); cross(av, bw, u);
+    ov[0] = t[0] + u[0]; ov[1] = t[1] + u[1]; ov[2] = t[2] + u[2];
 }
 
 void hs_rnea_derivatives(const hs_model *m, hs_data *d, const double *qd, const double *qdd,
                          double *dtau_dq, double *dtau_dqd) {
-    for (int k = 0; k < m->nq; k++) {
-        if (dtau_dq) rnea_tangent(m, d, qd, qdd, k, 1, dtau_dq);
-        if (dtau_dqd) rnea_tangent(m, d, qd, qdd, k, 0, dtau_dqd);
+    int nq = m->nq;
+    world_link L[HS_MAX_DOF];
+    (void)qd; (void)qdd;   /* hs_rnea stored everything needed */
+    /* entries for j neither an ancestor nor a descendant of k stay zero */
+    if (dtau_dq) memset(dtau_dq, 0, sizeof(double) * nq * nq);
+    if (dtau_dqd) memset(dtau_dqd, 0, sizeof(double) * nq * nq);
+    for (int i = 0; i < nq; i++) {
+        const hs_dof *J = &m->dofs[i];
+        const hs_link *B = &d->link[i];
+        const double *W = &d->Wrot[9 * i], *p = &d->Wpos[3 * i];
+        world_link *w = &L[i];
+        mulv(W, J->axis, w->sw);
+        cross(p, w->sw, w->sv);
+        motion_to_world(W, p, B->w, B->v, w->vw, w->vv);
+        motion_to_world(W, p, B->al, B->a, w->aw, w->av);
+        force_to_world(W, p, B->F, B->F + 3, w->Fn, w->Ff);
+        /* inertia about the base origin: W Io W^T shifted by p (as in the CRBA) */
+        double Wc[3], RI[9], T[9], mm = J->mass;
+        mulv(W, B->mc, Wc);
+        for (int a = 0; a < 3; a++)
+            for (int b = 0; b < 3; b++)
+                RI[3*a+b] = B->Io[3*a]*W[3*b] + B->Io[3*a+1]*W[3*b+1] + B->Io[3*a+2]*W[3*b+2];
+        matmul(W, RI, T);
+        double pp = dot(p, p), pc = dot(p, Wc);
+        for (int a = 0; a < 3; a++)
+            for (int b = 0; b < 3; b++) {
+                double delta = (a == b) ? 1.0 : 0.0;
+                T[3*a+b] += 2.0*pc*delta - p[a]*Wc[b] - Wc[a]*p[b] + mm*(pp*delta - p[a]*p[b]);
+            }
+        w->m = mm;
+        for (int c = 0; c < 3; c++) w->c[c] = Wc[c] + mm * p[c];
+        memcpy(w->Io, T, sizeof T);
+        /* momentum h = I v, and D11 = [w]x Io - Io [w]x - (c u^T + u c^T) + 2 (u.c) 1 - [h_n]x */
+        double hn[3], hf[3];
+        inertia_mul(w->m, w->c, w->Io, w->vw, w->vv, hn, hf);
+        memcpy(w->hf, hf, sizeof hf);
+        const double *om = w->vw, *u = w->vv, *c = w->c, *I = w->Io;
+        double uc = dot(u, c);
+        for (int b = 0; b < 3; b++) {
+            /* column b of [w]x Io and row b of Io [w]x = -( [w]x Io )^T since Io is symmetric */
+            double col[3] = {I[b], I[3 + b], I[6 + b]}, t[3];
+            cross(om, col, t);
+            for (int a = 0; a < 3; a++) {
+                w->D11[3*a+b] = t[a];
+            }
+        }
+        for (int a = 0; a < 3; a++)
+            for (int b = 0; b < a; b++) {
+                /* [w]x Io - Io [w]x = A + A^T with A = [w]x Io (as Io [w]x = -A^T) */
+                double s_ab = w->D11[3*a+b] + w->D11[3*b+a];
+                w->D11[3*a+b] = s_ab; w->D11[3*b+a] = s_ab;
+            }
+        for (int a = 0; a < 3; a++) w->D11[4*a] *= 2.0;
+        for (int a = 0; a < 3; a++)
+            for (int b = 0; b < 3; b++)
+                w->D11[3*a+b] -= c[a]*u[b] + u[a]*c[b] - (a == b ? 2.0*uc : 0.0);
+        w->D11[1] += hn[2]; w->D11[2] -= hn[1];
+        w->D11[3] -= hn[2]; w->D11[5] += hn[0];
+        w->D11[6] += hn[1]; w->D11[7] -= hn[0];
+    }
+    /* composites toward the root (F is already the subtree force) */
+    for (int i = nq - 1; i >= 0; i--) {
+        int p = m->dofs[i].parent;
+        if (p < 0) continue;
+        world_link *a = &L[i], *b = &L[p];
+        b->m += a->m;
+        for (int c = 0; c < 3; c++) { b->c[c] += a->c[c]; b->hf[c] += a->hf[c]; }
+        for (int c = 0; c < 9; c++) { b->Io[c] += a->Io[c]; b->D11[c] += a->D11[c]; }
+    }
+    for (int j = 0; j < nq; j++) {
+        world_link *w = &L[j];
+        double t[3];
+        inertia_mul(w->m, w->c, w->Io, w->sw, w->sv, w->cn, w->cf);
+        /* D^T S = (D11^T s_w + 2 h_f x s_v, 0) */
+        for (int a = 0; a < 3; a++)
+            w->rw[a] = w->D11[a]*w->sw[0] + w->D11[3+a]*w->sw[1] + w->D11[6+a]*w->sw[2];
+        cross(w->hf, w->sv, t);
+        for (int a = 0; a < 3; a++) w->rw[a] += 2.0 * t[a];
+    }
+    double g0[3] = {0, 0, 0}, zero[3] = {0, 0, 0};
+    if (d->gravity_on) { g0[0] = -m->gravity[0]; g0[1] = -m->gravity[1]; g0[2] = -m->gravity[2]; }
+    for (int k = 0; k < nq; k++) {
+        world_link *K = &L[k];
+        int p = m->dofs[k].parent;
+        const double *pvw = p < 0 ? zero : L[p].vw, *pvv = p < 0 ? zero : L[p].vv;
+        const double *paw = p < 0 ? zero : L[p].aw, *pav = p < 0 ? g0 : L[p].av;
+        double ww[3], wv[3], yw[3], yv[3], tw[3], tv[3];
+        mcross(K->sw, K->sv, pvw, pvv, ww, wv);          /* w = S x v_parent */
+        mcross(K->sw, K->sv, paw, pav, yw, yv);          /* S x a_parent */
+        mcross(pvw, pvv, ww, wv, tw, tv);                /* v_parent x w */
+        for (int c = 0; c < 3; c++) { yw[c] += tw[c]; yv[c] += tv[c]; }
+        /* I^C y, I^C w, D w, D S */
+        double Iyn[3], Iyf[3], Iwn[3], Iwf[3], Dwn[3], Dwf[3], DSn[3], DSf[3];
+        inertia_mul(K->m, K->c, K->Io, yw, yv, Iyn, Iyf);
+        inertia_mul(K->m, K->c, K->Io, ww, wv, Iwn, Iwf);
+        mulv(K->D11, ww, Dwn);
+        cross(K->hf, ww, Dwf); for (int c = 0; c < 3; c++) Dwf[c] *= -2.0;
+        mulv(K->D11, K->sw, DSn);
+        cross(K->hf, K->sw, DSf); for (int c = 0; c < 3; c++) DSf[c] *= -2.0;
+        double Gq[6], Gd[6];
+        /* S x* F = (s_w x F_n + s_v x F_f, s_w x F_f) */
+        double t1[3], t2[3];
+        cross(K->sw, K->Fn, t1); cross(K->sv, K->Ff, t2);
+        for (int c = 0; c < 3; c++) Gq[c] = t1[c] + t2[c] - Iyn[c] - Dwn[c];
+        cross(K->sw, K->Ff, t1);
+        for (int c = 0; c < 3; c++) Gq[3 + c] = t1[c] - Iyf[c] - Dwf[c];
+        for (int c = 0; c < 3; c++) { Gd[c] = DSn[c] - 2.0 * Iwn[c]; Gd[3 + c] = DSf[c] - 2.0 * Iwf[c]; }
+        for (int j = k; j >= 0; j = m->dofs[j].parent) {
+            const world_link *J = &L[j];
+            if (dtau_dq) dtau_dq[j*nq + k] = dot(J->sw, Gq) + dot(J->sv, Gq + 3);
+            if (dtau_dqd) dtau_dqd[j*nq + k] = dot(J->sw, Gd) + dot(J->sv, Gd + 3);
+        }
+        int end = d->subtree_end[k];
+        for (int j = k + 1; j < end; j++) {
+            const world_link *J = &L[j];
+            /* S_j . I^C_j x = c_j . x  (I^C symmetric) */
+            if (dtau_dq)
+                dtau_dq[j*nq + k] = -(dot(J->cn, yw) + dot(J->cf, yv)) - dot(J->rw, ww);
+            if (dtau_dqd)
+                dtau_dqd[j*nq + k] = dot(J->rw, K->sw) - 2.0 * (dot(J->cn, ww) + dot(J->cf, wv));
+        }
     }
 }
 
