@@ -226,6 +226,23 @@ class Model:
         self._check("hs_muscle_outputs", self._lib.hs_muscle_outputs(self._m, self._d, _ptr(x), _ptr(L), _ptr(F), _ptr(R)))
         return L, F, R
 
+    def state_from_outputs(self, q, qd, activation, force) -> np.ndarray:
+        """The full state from what the FMU outputs: each contraction state s follows from
+        its muscle's force, since the series element's force-elongation law is strictly
+        increasing (force = F_max (k_lin e + k_SEE e^2) for e > 0, F_max k_lin e below)."""
+        q, qd = _vector("q", q, self.nq), _vector("qd", qd, self.nq)
+        a, F = _vector("activation", activation, self.nmus), _vector("force", force, self.nmus)
+        mc = self.spec["muscle_constants"]
+        L = self.muscle_lengths(q)
+        s = np.empty(self.nmus)
+        for i, mu in enumerate(self.spec["muscles"]):
+            f = F[i] / mu["f_max"]
+            k_lin = mc["k_lin"] / mu["f_max"]
+            k_see = 1.0 / (mc["u_max"] ** 2 * mu["l_slack"] ** 2)
+            e = (-k_lin + np.sqrt(k_lin ** 2 + 4 * k_see * f)) / (2 * k_see) if f > 0 else f / k_lin
+            s[i] = (L[i] - mu["l_slack"] - e) / mu["l_ceopt"]
+        return np.concatenate([q, qd, s, a])
+
     def muscle_lengths(self, q) -> np.ndarray:
         return self.muscle_outputs(self._state_at(q))[0]
 

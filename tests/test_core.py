@@ -256,3 +256,11 @@ def test_missing_and_corrupt_model_files(tmp_path):
     partial.write_text(json.dumps({"name": "x", "dofs": []}))
     with pytest.raises(handsim.ModelFileError, match="partial.json lacks muscles"):
         handsim.load_model(partial)
+
+
+def test_state_from_outputs_recovers_the_contraction_states(hand, paper_runs):
+    _, xs, _ = paper_runs
+    for k in (50, 600, 1500):
+        q, qd, s, a = hand.split(xs[k])
+        x = hand.state_from_outputs(q, qd, a, hand.muscle_forces(xs[k]))
+        assert np.allclose(x, xs[k], rtol=0, atol=1e-12)
