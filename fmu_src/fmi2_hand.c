@@ -21,6 +21,8 @@
  *   hs_fmu_log_names.  loggingOn at instantiation enables events and warnings; debug
  *   messages only when their category is enabled by fmi2SetDebugLogging.  Errors are
  *   always reported to the logger (as the FMU SDK does): a refusal never goes unexplained.
+ * - fmi2Reset returns to the state after fmi2Instantiate: parameters and inputs at their
+ *   start values; the logging settings are kept.
  * - No globals except constant tables: instances are independent and may run in
  *   different threads.  An instance is one block from allocateMemory (it holds the
  *   core's hs_data); nothing is allocated or logged inside the step loop. */
@@ -41,6 +43,7 @@
 #if HS_FMU_NQ > HS_MAX_DOF || HS_FMU_NMUS > HS_MAX_MUS
 #error "the model exceeds the core's fixed sizes"
 #endif
+typedef char hs_fmu_tips_match[(sizeof hs_fmu_tip_names / sizeof hs_fmu_tip_names[0] == HS_NTIP) ? 1 : -1];
 
 /* ---- instance ------------------------------------------------------------------ */
 
@@ -48,6 +51,7 @@ typedef enum { MODE_INSTANTIATED, MODE_INIT, MODE_STEP, MODE_TERMINATED, MODE_CO
 static const char *const MODE_NAMES[MODE_COUNT] = {
     "instantiated", "initialization mode", "initialized", "terminated"};
 
+/* bit positions of the log categories, in the order of hs_fmu_log_names (fmu_build.LOG_CATEGORIES) */
 enum { LOG_EVENTS, LOG_WARNING, LOG_ERROR, LOG_DEBUG };
 
 /* Everything an FMU state holds. */
@@ -102,6 +106,15 @@ static void vlog_message(fmi2CallbackLogger logger, fmi2ComponentEnvironment env
     }
     msg[j] = '\0';
     logger(env, name, status, category, msg);
+}
+
+/* A printable ASCII copy of an untrusted string (at most n - 1 characters), for messages. */
+static const char *printable(const char *s, char *buf, size_t n) {
+    size_t i = 0;
+    if (!s) s = "NULL";
+    for (; s[i] && i + 1 < n; i++) buf[i] = (s[i] >= 32 && s[i] < 127) ? s[i] : '?';
+    buf[i] = '\0';
+    return buf;
 }
 
 static int log_enabled(const hs_fmu *f, int category) { return (f->log_mask >> category) & 1u; }
@@ -246,9 +259,12 @@ fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingOn, size_t nC
         if (!cat) return refuse(f, "fmi2SetDebugLogging: categories[%zu] is NULL", i);
         if (strcmp(cat, HS_FMU_LOG_ALL) == 0) { bits = (1u << HS_FMU_NLOG) - 1u; continue; }
         for (int k = 0; k < HS_FMU_NLOG; k++) if (strcmp(cat, hs_fmu_log_names[k]) == 0) found = k;
-        if (found < 0)
-            return refuse(f, "fmi2SetDebugLogging: categories[%zu] = \"%.64s\" is not a log category of this FMU "
-                          "(logEvents, logStatusWarning, logStatusError, logDebug, logAll)", i, cat);
+        if (found < 0) {
+            char given[65];
+            return refuse(f, "fmi2SetDebugLogging: categories[%zu] = \"%s\" is not a log category of this FMU "
+                          "(logEvents, logStatusWarning, logStatusError, logDebug, logAll)", i,
+                          printable(cat, given, sizeof given));
+        }
         bits |= 1u << found;
     }
     f->log_mask = loggingOn ? (f->log_mask | bits) : (f->log_mask & ~bits);
@@ -286,8 +302,9 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
         return NULL;
     }
     if (!fmuGUID || strcmp(fmuGUID, m->guid) != 0 || strcmp(m->guid, HS_FMU_GUID) != 0) {
-        instantiate_error(functions, name, "fmi2Instantiate: fmuGUID = %.64s does not match this FMU's GUID %s "
-                          "(model %s)", fmuGUID ? fmuGUID : "NULL", m->guid, m->name);
+        char given[65];
+        instantiate_error(functions, name, "fmi2Instantiate: fmuGUID = %s does not match this FMU's GUID %s "
+                          "(model %s)", printable(fmuGUID, given, sizeof given), m->guid, m->name);
         return NULL;
     }
     if (m->nq != HS_FMU_NQ || m->nmus != HS_FMU_NMUS || m->nx != HS_FMU_NX) {
@@ -718,9 +735,12 @@ fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedSta
     if (version != SER_VERSION)
         return refuse(f, "%s: format version %u: this FMU reads version %u", fn, version, SER_VERSION);
     if (header != SER_HEADER) return refuse(f, "%s: header size %u, expected %d", fn, header, SER_HEADER);
-    if (guid[SER_GUID_LEN - 1] != '\0' || strcmp(guid, f->m->guid) != 0)
-        return refuse(f, "%s: the state was saved by an FMU with GUID %.47s, this FMU (model %s) has GUID %s: "
-                      "refused", fn, guid, f->m->name, f->m->guid);
+    if (guid[SER_GUID_LEN - 1] != '\0' || strcmp(guid, f->m->guid) != 0) {
+        char saved[SER_GUID_LEN];
+        guid[SER_GUID_LEN - 1] = '\0';
+        return refuse(f, "%s: the state was saved by an FMU with GUID %s, this FMU (model %s) has GUID %s: "
+                      "refused", fn, printable(guid, saved, sizeof saved), f->m->name, f->m->guid);
+    }
     if (nq != HS_FMU_NQ || nm != HS_FMU_NMUS)
         return refuse(f, "%s: the state is of a model with %u DoF and %u muscles, this one has %d and %d",
                       fn, nq, nm, HS_FMU_NQ, HS_FMU_NMUS);

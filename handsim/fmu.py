@@ -91,3 +91,75 @@ def simulate_fmu_paper_test(fmu: str | Path, h: float | None = None, t_end: floa
 def result_columns(result, prefix: str, names) -> np.ndarray:
     """Columns prefix.<name> of an fmpy result as an (n, len(names)) array."""
     return np.column_stack([result[f"{prefix}.{n}"] for n in names])
+
+
+def do_step_overhead(fmu: str | Path, h: float = 0.003, H: float = 2.0, level: float = 0.1,
+                     repetitions: int = 21) -> dict:
+    """Cost of the FMI layer: one fmi2DoStep(H) at solver.h = h against the same internal
+    steps (n = ceil(H / h) steps of H / n, same start state and excitations) run by the
+    core's hs_simulate, both in the FMU's own binary and each one foreign call, so no
+    Python runs inside either timed region. The excitations step from 0 to `level` at
+    t = 0 (keep it small: large steps diverge at h = 3 ms). Returns the median and min
+    times (s) and their ratios; `same_result` checks the two end states agree bit for bit."""
+    import ctypes
+    import tempfile
+    import time
+
+    import fmpy
+    from fmpy.fmi2 import FMU2Slave
+
+    with tempfile.TemporaryDirectory(prefix="handsim-overhead-") as tmp:
+        unzipdir = fmpy.extract(str(fmu), unzipdir=tmp)
+        md = fmpy.read_model_description(unzipdir)
+        vr = {v.name: v.valueReference for v in md.modelVariables}
+        exc = [vr[n] for n in input_names(md)[0]]
+        q_vr = [v.valueReference for v in md.modelVariables if v.name.startswith("q.")]
+        slave = FMU2Slave(guid=md.guid, unzipDirectory=unzipdir, modelIdentifier=md.coSimulation.modelIdentifier)
+        slave.instantiate()
+        lib = slave.dll
+        P = ctypes.POINTER(ctypes.c_double)
+        lib.hs_model_get.restype = ctypes.c_void_p
+        lib.hs_data_size.restype = ctypes.c_size_t
+        lib.hs_data_init.argtypes = [ctypes.c_void_p, ctypes.c_void_p]
+        lib.hs_passive_start.argtypes = [ctypes.c_void_p, ctypes.c_void_p, P, P]
+        lib.hs_simulate.argtypes = [ctypes.c_void_p, ctypes.c_void_p, P, P, P, ctypes.c_int, ctypes.c_double, P]
+        m = lib.hs_model_get()
+        data = ctypes.create_string_buffer(lib.hs_data_size())
+        lib.hs_data_init(m, data)
+        nm = len(exc)
+        nx = 2 * len(q_vr) + 2 * nm
+        r = H / h
+        n = round(r) if abs(r - round(r)) <= 1e-9 and round(r) >= 1 else math.ceil(r)
+        u = np.full((n + 1, nm), float(level))
+        u[0] = 0.0
+        x0 = np.empty(nx)
+        lib.hs_passive_start(m, data, None, x0.ctypes.data_as(P))
+        t_fmu, t_core = [], []
+        q_fmu = x = None
+        try:
+            for k in range(repetitions):
+                slave.reset()
+                slave.setReal([vr["solver.h"]], [h])
+                slave.enterInitializationMode()
+                slave.exitInitializationMode()
+                slave.setReal(exc, [float(level)] * nm)
+                x, xdot = x0.copy(), np.zeros(nx)
+                for first in ((0, 1) if k % 2 == 0 else (1, 0)):   # alternate the order
+                    t0 = time.perf_counter()
+                    if first == 0:
+                        slave.doStep(0.0, H)
+                        t_fmu.append(time.perf_counter() - t0)
+                    else:
+                        rc = lib.hs_simulate(m, data, x.ctypes.data_as(P), xdot.ctypes.data_as(P),
+                                             u.ctypes.data_as(P), n, H / n, None)
+                        t_core.append(time.perf_counter() - t0)
+                        if rc:
+                            raise RuntimeError(f"hs_simulate failed (code {rc}) at level {level}, h = {h}")
+                q_fmu = slave.getReal(q_vr)
+        finally:
+            slave.freeInstance()
+    med_f, med_c = float(np.median(t_fmu)), float(np.median(t_core))
+    return {"h": h, "H": H, "internal_steps": n, "repetitions": repetitions,
+            "do_step_s": med_f, "do_step_min_s": min(t_fmu), "core_s": med_c, "core_min_s": min(t_core),
+            "ratio": med_f / med_c, "ratio_min": min(t_fmu) / min(t_core),
+            "same_result": list(q_fmu) == list(x[: len(q_vr)])}

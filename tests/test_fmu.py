@@ -684,6 +684,7 @@ def fuzz_fmu(hand_unzipped):
     s.free()
 
 
+@pytest.mark.filterwarnings("error::pytest.PytestUnraisableExceptionWarning")   # e.g. a message not UTF-8
 @settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture,
                                                                  HealthCheck.too_slow])
 @given(initialized=st.booleans(), ops=st.lists(OPS, max_size=30))
@@ -783,3 +784,22 @@ def test_fuzz_call_sequences(fuzz_fmu, initialized, ops):
             fmu.fmi2FreeFMUstate(c, ctypes.byref(st_))
         fmu.fmi2FreeInstance(c)
         del s.messages[:]
+
+
+# ---------------------------------------------------------------------------------
+# the FMI layer adds little to the core's own steps
+# ---------------------------------------------------------------------------------
+
+def test_do_step_overhead(hand_fmu):
+    """doStep(2 s) at solver.h = 3 ms costs at most 1.1 times the same 667 core steps
+    (median of interleaved repetitions; measured up to three times, as other processes
+    on the machine make single measurements noisy)."""
+    runs = []
+    for attempt in range(3):
+        r = hfmu.do_step_overhead(hand_fmu, h=0.003, H=2.0, repetitions=15)
+        assert r["internal_steps"] == 667
+        assert r["same_result"]
+        runs.append(r["ratio"])
+        if r["ratio"] < 1.1:
+            break
+    assert min(runs) < 1.1, runs
