@@ -39,6 +39,7 @@
 #define HS_FMU_MAGIC 0x48534649u       /* instance */
 #define HS_FMU_STATE_MAGIC 0x48535354u /* FMU state snapshot */
 #define HS_FMU_NTIPF (HS_NTIP * 3)
+#define HS_FMU_MAX_HALVINGS 6  /* solver.subdivide: deepest split of one internal step */
 
 #if HS_FMU_NQ > HS_MAX_DOF || HS_FMU_NMUS > HS_MAX_MUS
 #error "the model exceeds the core's fixed sizes"
@@ -59,7 +60,7 @@ typedef struct {
     int mode;
     int gravity;
     int start_valid;          /* before stepping: x holds the rest state at q0 */
-    int reserved;
+    int subdivide;            /* solver.subdivide */
     double time, start_time;
     double h;                 /* solver.h */
     double q0[HS_FMU_NQ];
@@ -149,28 +150,31 @@ static const char *core_reason(int rc) {
 
 /* ---- variables ----------------------------------------------------------------- */
 
-typedef enum { V_NONE, V_SOLVER_H, V_GRAVITY, V_Q0, V_EXC, V_TIP, V_Q, V_QD, V_ACT, V_FORCE } vkind;
+typedef enum { V_NONE, V_SOLVER_H, V_GRAVITY, V_SUBDIVIDE, V_Q0, V_EXC, V_TIP, V_Q, V_QD, V_ACT, V_FORCE } vkind;
 
 static vkind lookup(fmi2ValueReference vr, int *k) {
     static const struct { unsigned start; vkind kind; } blocks[] = {
-        {HS_FMU_VR_SOLVER_H, V_SOLVER_H}, {HS_FMU_VR_GRAVITY, V_GRAVITY}, {HS_FMU_VR_Q0, V_Q0},
+        {HS_FMU_VR_SOLVER_H, V_SOLVER_H}, {HS_FMU_VR_GRAVITY, V_GRAVITY},
+        {HS_FMU_VR_SUBDIVIDE, V_SUBDIVIDE}, {HS_FMU_VR_Q0, V_Q0},
         {HS_FMU_VR_EXCITATION, V_EXC}, {HS_FMU_VR_TIP_FORCE, V_TIP}, {HS_FMU_VR_Q, V_Q},
         {HS_FMU_VR_QD, V_QD}, {HS_FMU_VR_ACTIVATION, V_ACT}, {HS_FMU_VR_FORCE, V_FORCE},
         {HS_FMU_VR_END, V_NONE}};
     if (vr >= HS_FMU_VR_END) return V_NONE;
-    for (int b = 8; b >= 0; b--)
+    for (int b = (int)(sizeof blocks / sizeof blocks[0]) - 2; b >= 0; b--)
         if (vr >= blocks[b].start) { *k = (int)(vr - blocks[b].start); return blocks[b].kind; }
     return V_NONE;
 }
 
-static int is_real(vkind kind) { return kind != V_NONE && kind != V_GRAVITY; }
+static int is_boolean(vkind kind) { return kind == V_GRAVITY || kind == V_SUBDIVIDE; }
+static int is_real(vkind kind) { return kind != V_NONE && !is_boolean(kind); }
 static int is_output(vkind kind) { return kind >= V_Q; }
-static int is_parameter(vkind kind) { return kind == V_SOLVER_H || kind == V_GRAVITY || kind == V_Q0; }
+static int is_parameter(vkind kind) { return kind == V_SOLVER_H || is_boolean(kind) || kind == V_Q0; }
 
 static const char *var_name(vkind kind, int k, char *buf, size_t n) {
     switch (kind) {
     case V_SOLVER_H: snprintf(buf, n, "solver.h"); break;
     case V_GRAVITY: snprintf(buf, n, "gravity"); break;
+    case V_SUBDIVIDE: snprintf(buf, n, "solver.subdivide"); break;
     case V_Q0: snprintf(buf, n, "q0.%s", hs_fmu_dof_names[k]); break;
     case V_EXC: snprintf(buf, n, "excitation.%s", hs_fmu_muscle_names[k]); break;
     case V_TIP: snprintf(buf, n, "fingertip_force.%s.%c", hs_fmu_tip_names[k / 3], hs_fmu_axis_names[k % 3]); break;
@@ -204,6 +208,7 @@ static hs_fmu *instance(fmi2Component c) {
 
 static void apply_settings(hs_fmu *f) {
     hs_set_gravity(&f->d, f->v.gravity);
+    hs_set_max_halvings(&f->d, f->v.subdivide ? HS_FMU_MAX_HALVINGS : 0);
     for (int t = 0; t < HS_NTIP; t++) hs_set_tip_force(&f->d, t, &f->v.tip[3 * t]);
     f->force_valid = 0;
 }
@@ -213,6 +218,7 @@ static void set_defaults(hs_fmu *f) {
     memset(v, 0, sizeof *v);
     v->mode = MODE_INSTANTIATED;
     v->gravity = 1;
+    v->subdivide = 1;
     v->h = f->m->h_default;
     memcpy(v->q0, f->m->q_start, sizeof v->q0);
     apply_settings(f);
@@ -524,7 +530,7 @@ fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t
         vkind kind;
         int k;
         if (check_vr(f, "fmi2GetBoolean", vr[i], "Boolean", &kind, &k) != fmi2OK) return fmi2Error;
-        value[i] = f->v.gravity ? fmi2True : fmi2False;
+        value[i] = (kind == V_GRAVITY ? f->v.gravity : f->v.subdivide) ? fmi2True : fmi2False;
     }
     return fmi2OK;
 }
@@ -538,13 +544,19 @@ fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t
         vkind kind;
         int k;
         if (check_vr(f, "fmi2SetBoolean", vr[i], "Boolean", &kind, &k) != fmi2OK) { status = fmi2Error; continue; }
-        if (f->v.mode >= MODE_STEP)
-            status = refuse(f, "fmi2SetBoolean: gravity is a fixed parameter and the instance is %s: it can be set "
-                            "only before fmi2ExitInitializationMode (value %d refused)", MODE_NAMES[f->v.mode],
-                            (int)value[i]);
+        if (f->v.mode >= MODE_STEP) {
+            char name[96];
+            status = refuse(f, "fmi2SetBoolean: %s is a fixed parameter and the instance is %s: it can be set "
+                            "only before fmi2ExitInitializationMode (value %d refused)",
+                            var_name(kind, k, name, sizeof name), MODE_NAMES[f->v.mode], (int)value[i]);
+        }
     }
     if (status != fmi2OK) return fmi2Error;
-    for (size_t i = 0; i < nvr; i++) f->v.gravity = value[i] ? 1 : 0;
+    for (size_t i = 0; i < nvr; i++) {
+        int k;
+        if (lookup(vr[i], &k) == V_GRAVITY) f->v.gravity = value[i] ? 1 : 0;
+        else f->v.subdivide = value[i] ? 1 : 0;
+    }
     apply_settings(f);
     return fmi2OK;
 }
@@ -595,7 +607,7 @@ fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t 
 
 /* Serialized layout (native byte order): a header, then the fields of hs_fmu_vars. */
 #define SER_MAGIC "HSFMUST\0"
-#define SER_VERSION 1u
+#define SER_VERSION 2u
 #define SER_GUID_LEN 48
 #define SER_HEADER (8 + 4 + 4 + 8 + 4 + 4 + SER_GUID_LEN)
 #define SER_NDOUBLE (3 + HS_FMU_NQ + 2 * HS_FMU_NMUS + HS_FMU_NTIPF + 2 * HS_FMU_NX)
@@ -674,7 +686,7 @@ fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate FMUstate, fmi2Byt
     uint32_t version = SER_VERSION, header = SER_HEADER, nq = HS_FMU_NQ, nm = HS_FMU_NMUS;
     uint64_t total = SER_SIZE;
     char guid[SER_GUID_LEN] = {0};
-    int32_t ints[4] = {v->mode, v->gravity, v->start_valid, 0};
+    int32_t ints[4] = {v->mode, v->gravity, v->start_valid, v->subdivide};
     strncpy(guid, f->m->guid, SER_GUID_LEN - 1);
     unsigned char *p = (unsigned char *)serializedState;
     p = put(p, SER_MAGIC, 8);
@@ -763,9 +775,11 @@ fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedSta
     v.mode = ints[0];
     v.gravity = ints[1];
     v.start_valid = ints[2];
+    v.subdivide = ints[3];
     if (v.mode < 0 || v.mode >= MODE_COUNT || (v.gravity != 0 && v.gravity != 1) ||
-        (v.start_valid != 0 && v.start_valid != 1) || ints[3] != 0)
-        return refuse(f, "%s: corrupt state: mode %d, gravity %d, start flag %d", fn, ints[0], ints[1], ints[2]);
+        (v.start_valid != 0 && v.start_valid != 1) || (v.subdivide != 0 && v.subdivide != 1))
+        return refuse(f, "%s: corrupt state: mode %d, gravity %d, start flag %d, subdivide %d", fn, ints[0],
+                      ints[1], ints[2], ints[3]);
     if (!all_finite(&v.time, 1) || !all_finite(&v.start_time, 1) || !(v.h > 0.0 && v.h <= HS_FMU_MAX_SOLVER_H) ||
         !all_finite(v.q0, HS_FMU_NQ) || !all_unit(v.u, HS_FMU_NMUS) || !all_unit(v.u_prev, HS_FMU_NMUS) ||
         !all_finite(v.tip, HS_FMU_NTIPF) || !all_finite(v.x, HS_FMU_NX) || !all_finite(v.xdot, HS_FMU_NX))

@@ -44,6 +44,10 @@ HS_API int hs_simulate(const hs_model *m, hs_data *d, double *x, double *xdot, c
 /* The residual's parts and every Jacobian block the step needs, in structured form in d
  * (what one step evaluates before its linear solve). */
 HS_API int hs_linearize(const hs_model *m, hs_data *d, const double *x, const double *xdot);
+/* Step subdivision (0, the default, is the paper's plain fixed step): with n > 0, a step
+ * that moves a joint by more than 0.1 rad or a contraction state by more than 0.1 is
+ * redone as two half steps, recursively up to n levels. */
+HS_API int hs_set_max_halvings(hs_data *d, int n);
 /* Rest state at posture q (NULL: the model's start posture): zero velocities and
  * activations, each contraction state solved so its force balance holds. */
 HS_API int hs_passive_start(const hs_model *m, hs_data *d, const double *q, double *x);

@@ -10,6 +10,7 @@
 #define HS_MAX_CROSS 10   /* DoFs crossed by one muscle */
 #define HS_MAX_FACTORS 6  /* variables in one polynomial term */
 #define HS_NTIP 5         /* fingertips that can take an external force */
+#define HS_MAX_HALVINGS 8 /* deepest subdivision of one step */
 
 /* One hinge: its joint frame is fixed in the parent's link frame; the link frame
  * is the joint frame rotated by q about `axis`. */
@@ -94,6 +95,9 @@ typedef struct {
 typedef struct {
     /* settings of this instance */
     int gravity_on;
+    int max_halvings;                  /* 0: the paper's fixed step; n: a step whose joints
+                                          move > 0.1 rad is retried as halves, n levels deep */
+    long n_halvings;                   /* how many steps were split (diagnostics) */
     double tip_force[HS_NTIP * 3];     /* fingertip forces, base frame (N) */
     /* workspace */
     hs_link link[HS_MAX_DOF];

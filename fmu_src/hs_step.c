@@ -58,8 +58,9 @@ static int state_plausible(const hs_model *m, const double *x) {
     return 1;
 }
 
-int hs_step(const hs_model *m, hs_data *d, double *x, double *xdot,
-            const double *u0, const double *u1, double h) {
+/* One step of eq 7 exactly as the paper takes it. */
+static int step_once(const hs_model *m, hs_data *d, double *x, double *xdot,
+                     const double *u0, const double *u1, double h) {
     int nq = m->nq, nm = m->nmus, nx = m->nx;
     if (!(h > 0.0) || !isfinite(h)) return HS_ERR_RANGE;
     if (!hs_all_finite(u0, nm) || !hs_all_finite(u1, nm)) return HS_ERR_NONFINITE;
@@ -133,6 +134,57 @@ int hs_step(const hs_model *m, hs_data *d, double *x, double *xdot,
     return HS_OK;
 }
 
+/* A step that moves a joint or a muscle's contraction state this far has left the
+ * region where one linearisation describes it (a tendon going slack, a joint reaching
+ * its limit within the step): it is retried as two half steps. */
+#define HS_SPLIT_DQ 0.1   /* rad */
+#define HS_SPLIT_DS 0.1   /* optimal fibre lengths */
+#define HS_MAX_X (2 * HS_MAX_DOF + 2 * HS_MAX_MUS)
+
+static int step_is_small(const hs_model *m, const double *x0, const double *x1) {
+    int nq = m->nq, nm = m->nmus;
+    for (int j = 0; j < nq; j++) if (fabs(x1[j] - x0[j]) > HS_SPLIT_DQ) return 0;
+    for (int i = 0; i < nm; i++) if (fabs(x1[2 * nq + i] - x0[2 * nq + i]) > HS_SPLIT_DS) return 0;
+    return 1;
+}
+
+static int step_split(const hs_model *m, hs_data *d, double *x, double *xdot,
+                      const double *u0, const double *u1, double h, int halvings) {
+    int nx = m->nx, nm = m->nmus;
+    double xa[HS_MAX_X], xda[HS_MAX_X], um[HS_MAX_MUS];
+    memcpy(xa, x, sizeof(double) * nx);
+    memcpy(xda, xdot, sizeof(double) * nx);
+    int rc = step_once(m, d, xa, xda, u0, u1, h);
+    if (rc == HS_OK && (halvings == 0 || step_is_small(m, x, xa))) {
+        memcpy(x, xa, sizeof(double) * nx);
+        memcpy(xdot, xda, sizeof(double) * nx);
+        return HS_OK;
+    }
+    if (halvings == 0) return rc;
+    d->n_halvings++;
+    for (int i = 0; i < nm; i++) um[i] = 0.5 * (u0[i] + u1[i]);
+    memcpy(xa, x, sizeof(double) * nx);
+    memcpy(xda, xdot, sizeof(double) * nx);
+    rc = step_split(m, d, xa, xda, u0, um, 0.5 * h, halvings - 1);
+    if (rc == HS_OK) rc = step_split(m, d, xa, xda, um, u1, 0.5 * h, halvings - 1);
+    if (rc) return rc;
+    memcpy(x, xa, sizeof(double) * nx);
+    memcpy(xdot, xda, sizeof(double) * nx);
+    return HS_OK;
+}
+
+int hs_step(const hs_model *m, hs_data *d, double *x, double *xdot,
+            const double *u0, const double *u1, double h) {
+    if (d->max_halvings <= 0) return step_once(m, d, x, xdot, u0, u1, h);
+    return step_split(m, d, x, xdot, u0, u1, h, d->max_halvings);
+}
+
+int hs_set_max_halvings(hs_data *d, int n) {
+    if (n < 0 || n > HS_MAX_HALVINGS) return HS_ERR_RANGE;
+    d->max_halvings = n;
+    return HS_OK;
+}
+
 /* Force balance of one muscle at rest (sdot = 0) with activation a: g(s) decreases in
  * s, so a bracketed Newton iteration finds its root. */
 static int balance_muscle(const hs_model *m, hs_data *d, int i, double a, double *s_out) {
@@ -164,7 +216,7 @@ int hs_balance_muscles(const hs_model *m, hs_data *d, const double *q, const dou
 }
 
 int hs_passive_start(const hs_model *m, hs_data *d, const double *q, double *x) {
-    int nq = m->nq, nm = m->nmus;
+    int nq = m->nq;
     double zero[HS_MAX_MUS] = {0};
     if (!q) q = m->q_start;
     if (!hs_all_finite(q, nq)) return HS_ERR_NONFINITE;

@@ -16,7 +16,10 @@ HS_MAX_CROSS = 10
 HS_MAX_FACTORS = 6
 HS_MAX_EXP = 6
 TIP_ORDER = ("thumb", "index", "middle", "ring", "little")
-DEFAULT_SOLVER_H = 1e-3
+# The FMU's default internal step: the largest h up to which the paper's test through
+# the FMU stays within 0.5 deg RMS of the stiff reference (`python -m handsim.choose_step`:
+# 0.12 deg at 3 ms, 0.44 at 6 ms, 0.53 at 7 ms). A model JSON may set solver.h_default.
+DEFAULT_SOLVER_H = 6e-3
 
 
 def model_guid(model: dict) -> str:

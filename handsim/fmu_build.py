@@ -106,7 +106,7 @@ def _real(v) -> str:
 def variables(model: dict) -> list[Variable]:
     """All variables of the FMU in value-reference order (vr = position in the list).
 
-    Blocks: solver.h, gravity, q0.<dof>, excitation.<muscle>, fingertip_force.<tip>.<axis>,
+    Blocks: solver.h, gravity, solver.subdivide, q0.<dof>, excitation.<muscle>, fingertip_force.<tip>.<axis>,
     q.<dof>, qd.<dof>, activation.<muscle>, force.<muscle>."""
     dofs = [d["name"] for d in model["dofs"]]
     muscles = [m["name"] for m in model["muscles"]]
@@ -122,6 +122,10 @@ def variables(model: dict) -> list[Variable]:
                     f"each doStep takes ceil(H / solver.h) equal steps (0 < solver.h <= {MAX_SOLVER_H} s)")
     add(name="gravity", type="Boolean", causality="parameter", variability="fixed", initial="exact",
         start=True, group="gravity", description="gravity acts on the hand")
+    add(name="solver.subdivide", type="Boolean", causality="parameter", variability="fixed", initial="exact",
+        start=True, group="subdivide",
+        description="redo an internal step as two half steps (up to 6 levels) when it would move a joint "
+                    "by more than 0.1 rad; false: the paper's plain fixed step")
     for j, name in enumerate(dofs):
         add(name=f"q0.{name}", type="Real", causality="parameter", variability="fixed", initial="exact",
             start=q_start[j], unit="rad", display_unit="deg", group="q0", index=j,
@@ -298,7 +302,7 @@ def config_header(model: dict) -> str:
         "",
         "/* value references: one block per variable group */",
     ]
-    for group in ("solver_h", "gravity", "q0", "excitation", "tip_force", "q", "qd", "activation", "force", "end"):
+    for group in ("solver_h", "gravity", "subdivide", "q0", "excitation", "tip_force", "q", "qd", "activation", "force", "end"):
         lines.append(f"#define HS_FMU_VR_{group.upper()} {starts[group]}")
     lines += ["", "static const char *const hs_fmu_dof_names[HS_FMU_NQ] = {"]
     lines += [f"    {_c_string(d['name'])}," for d in model["dofs"]]

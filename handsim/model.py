@@ -130,6 +130,7 @@ class Model:
         L.hs_set_gravity.argtypes = [vp, ctypes.c_int]
         L.hs_set_tip_force.argtypes = [vp, ctypes.c_int, _P]
         L.hs_set_gravity.restype = None
+        L.hs_set_max_halvings.argtypes = [vp, ctypes.c_int]
 
     def _check(self, fn: str, rc: int):
         if rc:
@@ -145,6 +146,14 @@ class Model:
     def set_gravity(self, on: bool):
         self.gravity = bool(on)
         self._lib.hs_set_gravity(self._d, int(bool(on)))
+
+    def set_max_halvings(self, n: int):
+        """0 (the default): the paper's fixed-step method. n > 0: a step that moves a joint
+        by more than 0.1 rad (or a contraction state by 0.1) is redone as two half steps,
+        recursively up to n levels (what the FMU does by default)."""
+        if not isinstance(n, (int, np.integer)) or not 0 <= n <= 8:
+            raise ValueError(f"max_halvings must be an integer 0..8, got {n!r}")
+        self._check("hs_set_max_halvings", self._lib.hs_set_max_halvings(self._d, int(n)))
 
     def set_tip_force(self, tip: str | int, force):
         """External force (N, base frame) at a fingertip: 'thumb', 'index', ... or 0..4."""

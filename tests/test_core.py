@@ -264,3 +264,51 @@ def test_state_from_outputs_recovers_the_contraction_states(hand, paper_runs):
         q, qd, s, a = hand.split(xs[k])
         x = hand.state_from_outputs(q, qd, a, hand.muscle_forces(xs[k]))
         assert np.allclose(x, xs[k], rtol=0, atol=1e-12)
+
+
+def sharp_excitations(model, seed, h, t_end):
+    """Random steps of random excitations (half the muscles on), switching every 0.1-0.4 s."""
+    rng = np.random.default_rng(seed)
+    n = int(round(t_end / h))
+    table, u, switch = np.zeros((n + 1, model.nmus)), np.zeros(model.nmus), 0.0
+    for k in range(1, n + 1):
+        if k * h >= switch:
+            u = rng.uniform(0, 1, model.nmus) * (rng.random(model.nmus) < 0.5)
+            switch = k * h + rng.uniform(0.1, 0.4)
+        table[k] = u
+    return table
+
+
+def test_step_subdivision_keeps_sharp_inputs_stable(hand):
+    """The plain method diverges on sudden excitation steps at h = 4 ms; with subdivision
+    the same run completes with every joint held near its range by the limit springs.
+    (Runs with sharp inputs are not compared point by point: this hand is unstable, and
+    at 1 ms and 0.5 ms the plain method already lands a finger on either side.)"""
+    h, t_end = 4e-3, 0.4
+    table = sharp_excitations(hand, 0, h, t_end)
+    x0, xd0 = hand.passive_start(), np.zeros(hand.nx)
+    with pytest.raises(handsim.CoreError):
+        hand.simulate_steps(x0, xd0, table, h)
+    hand.set_max_halvings(6)
+    try:
+        _, _, run = hand.simulate_steps(x0, xd0, table, h)
+    finally:
+        hand.set_max_halvings(0)
+    q = run[:, : hand.nq]
+    assert np.all(q > hand.q_range[:, 0] - 0.35) and np.all(q < hand.q_range[:, 1] + 0.35)
+
+
+def test_subdivision_changes_the_paper_test_little(hand):
+    """At h = 3 ms the paper's test has a few steps that move a finger by more than
+    0.1 rad; splitting them keeps the trajectory as close to a fine-step run."""
+    exc = PaperTest(hand.nmus)
+    _, fine = simulate(hand, exc, 3.0, 2.5e-4)
+    fine = fine[::12]
+    _, plain = simulate(hand, exc, 3.0, 3e-3)
+    hand.set_max_halvings(6)
+    try:
+        _, split = simulate(hand, exc, 3.0, 3e-3)
+    finally:
+        hand.set_max_halvings(0)
+    assert not np.array_equal(plain, split)
+    assert rms_angle_error_deg(hand, split, fine) <= rms_angle_error_deg(hand, plain, fine) * 1.1

@@ -198,7 +198,11 @@ def test_paper_test_matches_core_stepper(paper_run, hand_model):
     h, res = paper_run
     m = hand_model
     grid = hfmu.paper_test_grid(h)
-    t, xs = simulate(m, hfmu.Delayed(PaperTest(m.nmus), h), float(grid[-1]), h)
+    m.set_max_halvings(6)   # what the FMU does with solver.subdivide = true (its default)
+    try:
+        t, xs = simulate(m, hfmu.Delayed(PaperTest(m.nmus), h), float(grid[-1]), h)
+    finally:
+        m.set_max_halvings(0)
     assert np.allclose(res["time"], t, rtol=0, atol=1e-12)
     q, qd, a, f = _states(res, m)
     nq, nm = m.nq, m.nmus
@@ -453,9 +457,10 @@ def test_reset_restores_defaults(slave_factory, hand_model):
     _run(s, _inputs(m, 8, 3), 0.01)
     s.fmu.reset()
     md_start = {v.name: v.start for v in s.md.modelVariables if v.start is not None}
-    real_names = [n for n in md_start if n != "gravity"]
+    booleans = ("gravity", "solver.subdivide")
+    real_names = [n for n in md_start if n not in booleans]
     assert s.get(real_names) == [float(md_start[n]) for n in real_names]
-    assert s.fmu.getBoolean([s.vr["gravity"]]) == [1]
+    assert s.fmu.getBoolean([s.vr[n] for n in booleans]) == [1, 1]
     s.initialize(**{"solver.h": H_SAFE})
     assert _run(s, _inputs(m, 9, 3), 0.01) == expected
 
@@ -803,3 +808,24 @@ def test_do_step_overhead(hand_fmu):
         if r["ratio"] < 1.1:
             break
     assert min(runs) < 1.1, runs
+
+
+def test_subdivision_parameter_keeps_sharp_inputs_stable(slave_factory, hand_model):
+    """Sudden excitation steps at solver.h = 4 ms: with solver.subdivide = false (the
+    paper's plain method) a doStep diverges and is refused; by default (true) the same
+    inputs run through."""
+    from test_core import sharp_excitations
+
+    H = 0.004
+    table = sharp_excitations(hand_model, 0, H, 0.4)
+    inputs = [{f"excitation.{mu}": float(v) for mu, v in zip(hand_model.muscle_names, row)} for row in table[1:]]
+    plain = slave_factory()
+    plain.initialize(**{"solver.h": H, "solver.subdivide": False})
+    with pytest.raises(FMICallException):
+        _run(plain, inputs, H)
+    assert "diverged" in plain.last()
+    split = slave_factory()
+    split.initialize(**{"solver.h": H})
+    assert split.fmu.getBoolean([split.vr["solver.subdivide"]]) == [1]
+    out = _run(split, inputs, H)
+    assert len(out) == len(inputs) and all(np.all(np.isfinite(o)) for o in out)

@@ -1,6 +1,22 @@
-/* Timing of the core alone (no Python, no FMI): the Rosenbrock step, its parts, along the
- * paper's test trajectory.  Built and run by `python -m handsim.bench`; not part of the FMU.
- * usage: hs_bench h_seconds repetitions  -> one JSON object on stdout */
+/* Timing of the core alone (no Python, no FMI): the Rosenbrock step and its parts along
+ * the paper's test trajectory.  Built and run by `python -m handsim.bench`; not part of
+ * the FMU.
+ *
+ * usage: hs_bench h repetitions [--duration T] [--tip-force F] [--trajectory PATH]
+ *   h            step (s)
+ *   repetitions  runs of the whole test; every figure is reported per run
+ *   --duration T simulated time of one run (s, default 4: the paper's test, every
+ *                excitation ramping 0 -> 1 over 0-0.2 s, held to 1 s, then 0)
+ *   --tip-force F  also run every repetition with F newtons on every fingertip (the
+ *                two runs of a repetition alternate in order), to time the fingertip
+ *                force's share of the step
+ *   --trajectory PATH  write the states of the first run (zero tip force): steps + 1
+ *                rows of nx doubles, native byte order
+ *
+ * Prints one JSON object: per-run arrays of the mean step time (wall clock and thread
+ * CPU time, us), of the mean CPU time of the residual with every Jacobian block at the
+ * same states (hs_linearize, us) and of the dense nq x nq solve the step ends with (us);
+ * the Python side takes medians and spreads.  On a failed step: {"error": "..."}, exit 1. */
 #define _POSIX_C_SOURCE 199309L
 #include <stdio.h>
 #include <stdlib.h>
@@ -9,9 +25,11 @@
 #include "hs_core.h"
 #include "hs_internal.h"
 
-static double now(void) {
+#define N_SOLVES 2000   /* linear solves timed per repetition */
+
+static double clock_s(clockid_t id) {
     struct timespec t;
-    clock_gettime(CLOCK_MONOTONIC, &t);
+    clock_gettime(id, &t);
     return t.tv_sec + 1e-9 * t.tv_nsec;
 }
 
@@ -21,60 +39,152 @@ static double paper_u(double t) {
     return t <= 1.0 ? 1.0 : 0.0;
 }
 
-static int cmp(const void *a, const void *b) {
-    double x = *(const double *)a, y = *(const double *)b;
-    return (x > y) - (x < y);
+static void set_tip_forces(hs_data *d, double F) {
+    /* along the base frame's -y axis (the forearm points along +y): F newtons per tip */
+    double v[3] = {0.0, -F, 0.0};
+    for (int t = 0; t < HS_NTIP; t++) hs_set_tip_force(d, t, v);
+}
+
+typedef struct {
+    int nsteps;
+    double h;
+    double *x, *xd, *u0, *u1;
+    double *xs, *xds;        /* stored states (or NULL) */
+} run_buffers;
+
+/* One run of the test from rest; returns the index of a failed step or -1, and the mean
+ * wall and CPU time per step. */
+static int run_test(const hs_model *m, hs_data *d, run_buffers *b, double *wall, double *cpu) {
+    int nx = m->nx, nm = m->nmus, n = b->nsteps;
+    double h = b->h;
+    hs_passive_start(m, d, NULL, b->x);
+    memset(b->xd, 0, sizeof(double) * nx);
+    if (b->xs) {
+        memcpy(b->xs, b->x, sizeof(double) * nx);
+        memcpy(b->xds, b->xd, sizeof(double) * nx);
+    }
+    double w0 = clock_s(CLOCK_MONOTONIC), c0 = clock_s(CLOCK_THREAD_CPUTIME_ID);
+    for (int k = 0; k < n; k++) {
+        double v0 = paper_u(k * h), v1 = paper_u((k + 1) * h);
+        for (int i = 0; i < nm; i++) { b->u0[i] = v0; b->u1[i] = v1; }
+        if (hs_step(m, d, b->x, b->xd, b->u0, b->u1, h)) return k;
+        if (b->xs) {
+            memcpy(b->xs + (size_t)(k + 1) * nx, b->x, sizeof(double) * nx);
+            memcpy(b->xds + (size_t)(k + 1) * nx, b->xd, sizeof(double) * nx);
+        }
+    }
+    *wall = (clock_s(CLOCK_MONOTONIC) - w0) / n;
+    *cpu = (clock_s(CLOCK_THREAD_CPUTIME_ID) - c0) / n;
+    return -1;
+}
+
+static void print_array(const char *key, const double *v, int n) {
+    printf(", \"%s\": [", key);
+    for (int i = 0; i < n; i++) printf("%s%.5f", i ? ", " : "", 1e6 * v[i]);
+    printf("]");
+}
+
+static void *xmalloc(size_t n) {
+    void *p = malloc(n ? n : 1);
+    if (!p) { printf("{\"error\": \"out of memory\"}\n"); exit(1); }
+    return p;
 }
 
 int main(int argc, char **argv) {
-    if (argc < 3) { fprintf(stderr, "usage: %s h repetitions\n", argv[0]); return 2; }
-    double h = atof(argv[1]);
-    int reps = atoi(argv[2]);
-    const hs_model *m = hs_model_get();
-    hs_data *d = malloc(sizeof(hs_data));
-    if (!d || hs_data_init(m, d)) return 1;
-    int nx = m->nx, nm = m->nmus, n = (int)(4.0 / h + 0.5);
-    double *xs = malloc(sizeof(double) * nx * (n + 1)), *xds = malloc(sizeof(double) * nx * (n + 1));
-    double *x = malloc(sizeof(double) * nx), *xd = malloc(sizeof(double) * nx);
-    double *u0 = malloc(sizeof(double) * nm), *u1 = malloc(sizeof(double) * nm);
-    double *t_step = malloc(sizeof(double) * reps), *t_lin = malloc(sizeof(double) * reps);
-    double *t_lu = malloc(sizeof(double) * reps);
-    int failed = -1;
-    for (int r = 0; r < reps; r++) {
-        hs_passive_start(m, d, NULL, x);
-        memset(xd, 0, sizeof(double) * nx);
-        double t0 = now();
-        for (int k = 0; k < n; k++) {
-            for (int i = 0; i < nm; i++) { u0[i] = paper_u(k * h); u1[i] = paper_u((k + 1) * h); }
-            if (r == 0) { memcpy(xs + (size_t)k * nx, x, sizeof(double) * nx); memcpy(xds + (size_t)k * nx, xd, sizeof(double) * nx); }
-            if (hs_step(m, d, x, xd, u0, u1, h)) { failed = k; break; }
-        }
-        t_step[r] = (now() - t0) / n;
-        if (failed >= 0) break;
-        /* the residual with every Jacobian block, at the same states */
-        t0 = now();
-        for (int k = 0; k < n; k++) hs_linearize(m, d, xs + (size_t)k * nx, xds + (size_t)k * nx);
-        t_lin[r] = (now() - t0) / n;
-        /* the dense nq x nq solve the step ends with, on the step's own matrix */
-        double K[HS_MAX_DOF * HS_MAX_DOF], b[HS_MAX_DOF];
-        int piv[HS_MAX_DOF], nq = m->nq, nlu = 2000;
-        hs_step(m, d, xs + (size_t)(n / 2) * nx, xds + (size_t)(n / 2) * nx, u0, u1, h);
-        t0 = now();
-        for (int k = 0; k < nlu; k++) {
-            for (int j = 0; j < nq * nq; j++) K[j] = (j % (nq + 1) == 0 ? 10.0 : 0.0) + d->M[j] * 1e3;
-            for (int j = 0; j < nq; j++) b[j] = 1.0;
-            hs_lu_solve(nq, K, piv, b);
-        }
-        t_lu[r] = (now() - t0) / nlu;
+    if (argc < 3) {
+        fprintf(stderr, "usage: %s h repetitions [--duration T] [--tip-force F] [--trajectory PATH]\n", argv[0]);
+        return 2;
     }
+    double h = atof(argv[1]), duration = 4.0, tip_force = 0.0;
+    int reps = atoi(argv[2]), with_tip = 0;
+    const char *traj_path = NULL;
+    for (int i = 3; i < argc; i++) {
+        if (!strcmp(argv[i], "--duration") && i + 1 < argc) duration = atof(argv[++i]);
+        else if (!strcmp(argv[i], "--tip-force") && i + 1 < argc) { tip_force = atof(argv[++i]); with_tip = 1; }
+        else if (!strcmp(argv[i], "--trajectory") && i + 1 < argc) traj_path = argv[++i];
+        else { fprintf(stderr, "%s: unknown or incomplete option %s\n", argv[0], argv[i]); return 2; }
+    }
+    if (!(h > 0.0) || reps < 1 || !(duration >= h)) {
+        fprintf(stderr, "%s: need h > 0, repetitions >= 1 and duration >= h\n", argv[0]);
+        return 2;
+    }
+    const hs_model *m = hs_model_get();
+    hs_data *d = xmalloc(sizeof(hs_data));
+    if (hs_data_init(m, d)) { printf("{\"error\": \"hs_data_init failed\"}\n"); return 1; }
+    int nx = m->nx, nm = m->nmus, nq = m->nq, n = (int)(duration / h + 0.5);
+    run_buffers b = {n, h, xmalloc(sizeof(double) * nx), xmalloc(sizeof(double) * nx),
+                     xmalloc(sizeof(double) * nm), xmalloc(sizeof(double) * nm),
+                     xmalloc(sizeof(double) * nx * (size_t)(n + 1)), xmalloc(sizeof(double) * nx * (size_t)(n + 1))};
+    double *t_wall = xmalloc(sizeof(double) * reps), *t_cpu = xmalloc(sizeof(double) * reps);
+    double *f_wall = xmalloc(sizeof(double) * reps), *f_cpu = xmalloc(sizeof(double) * reps);
+    double *t_lin = xmalloc(sizeof(double) * reps), *t_lu = xmalloc(sizeof(double) * reps);
+
+    /* the stored trajectory (zero tip force), for the linearisation timing and the file */
+    double w, c;
+    int failed = run_test(m, d, &b, &w, &c);
     if (failed >= 0) { printf("{\"error\": \"step %d failed at h=%g\"}\n", failed, h); return 1; }
-    qsort(t_step, reps, sizeof(double), cmp);
-    qsort(t_lin, reps, sizeof(double), cmp);
-    qsort(t_lu, reps, sizeof(double), cmp);
-    printf("{\"model\": \"%s\", \"h\": %g, \"steps\": %d, \"repetitions\": %d, "
-           "\"step_us\": %.4f, \"step_us_min\": %.4f, \"step_us_max\": %.4f, "
-           "\"linearize_us\": %.4f, \"linear_solve_us\": %.4f}\n",
-           m->name, h, n, reps, 1e6 * t_step[reps / 2], 1e6 * t_step[0], 1e6 * t_step[reps - 1],
-           1e6 * t_lin[reps / 2], 1e6 * t_lu[reps / 2]);
+    if (traj_path) {
+        FILE *fp = fopen(traj_path, "wb");
+        size_t count = (size_t)nx * (n + 1);
+        if (!fp || fwrite(b.xs, sizeof(double), count, fp) != count || fclose(fp)) {
+            printf("{\"error\": \"cannot write %s\"}\n", traj_path);
+            return 1;
+        }
+    }
+    double *xs = b.xs, *xds = b.xds;
+    b.xs = b.xds = NULL;
+
+    /* a matrix with the sparsity and scale of the step's own: M/h^2 + dID/dqd/h + dID/dq - dtau/dq
+     * at the middle of the run */
+    double Kp[HS_MAX_DOF * HS_MAX_DOF], K[HS_MAX_DOF * HS_MAX_DOF], rhs[HS_MAX_DOF];
+    int piv[HS_MAX_DOF];
+    hs_linearize(m, d, xs + (size_t)(n / 2) * nx, xds + (size_t)(n / 2) * nx);
+    for (int j = 0; j < nq * nq; j++)
+        Kp[j] = d->M[j] / (h * h) + d->dID_dqd[j] / h + d->dID_dq[j] - d->dtm_dq[j];
+
+    for (int r = 0; r < reps; r++) {
+        /* the step, with and without fingertip forces, alternating which goes first */
+        for (int pass = 0; pass < (with_tip ? 2 : 1); pass++) {
+            int tip_on = with_tip && ((pass + r) % 2 == 1);
+            set_tip_forces(d, tip_on ? tip_force : 0.0);
+            failed = run_test(m, d, &b, &w, &c);
+            if (failed >= 0) {
+                printf("{\"error\": \"step %d failed at h=%g%s\"}\n", failed, h, tip_on ? " with tip forces" : "");
+                return 1;
+            }
+            if (tip_on) { f_wall[r] = w; f_cpu[r] = c; } else { t_wall[r] = w; t_cpu[r] = c; }
+        }
+        set_tip_forces(d, 0.0);
+        /* the residual with every Jacobian block, at the run's states */
+        double t0 = clock_s(CLOCK_THREAD_CPUTIME_ID);
+        for (int k = 0; k < n; k++) hs_linearize(m, d, xs + (size_t)k * nx, xds + (size_t)k * nx);
+        t_lin[r] = (clock_s(CLOCK_THREAD_CPUTIME_ID) - t0) / n;
+        /* the dense solve (copying the matrix in included, a few hundred bytes) */
+        t0 = clock_s(CLOCK_THREAD_CPUTIME_ID);
+        for (int k = 0; k < N_SOLVES; k++) {
+            memcpy(K, Kp, sizeof(double) * nq * nq);
+            for (int j = 0; j < nq; j++) rhs[j] = 1.0 + 1e-3 * k;
+            if (hs_lu_solve(nq, K, piv, rhs)) { printf("{\"error\": \"singular test matrix\"}\n"); return 1; }
+        }
+        t_lu[r] = (clock_s(CLOCK_THREAD_CPUTIME_ID) - t0) / N_SOLVES;
+    }
+
+    double *tmp = xmalloc(sizeof(double) * reps);
+    memcpy(tmp, t_wall, sizeof(double) * reps);
+    for (int i = 1; i < reps; i++)   /* insertion sort, for the summary median */
+        for (int j = i; j > 0 && tmp[j - 1] > tmp[j]; j--) { double t = tmp[j]; tmp[j] = tmp[j - 1]; tmp[j - 1] = t; }
+    printf("{\"model\": \"%s\", \"nq\": %d, \"nmus\": %d, \"nx\": %d, \"h\": %.17g, \"duration\": %.17g, "
+           "\"steps\": %d, \"repetitions\": %d, \"step_us\": %.5f, \"solves_per_repetition\": %d",
+           m->name, nq, nm, nx, h, duration, n, reps, 1e6 * tmp[reps / 2], N_SOLVES);
+    print_array("step_wall_us", t_wall, reps);
+    print_array("step_cpu_us", t_cpu, reps);
+    print_array("linearize_us", t_lin, reps);
+    print_array("linear_solve_us", t_lu, reps);
+    if (with_tip) {
+        printf(", \"tip_force_n\": %.17g", tip_force);
+        print_array("tip_step_wall_us", f_wall, reps);
+        print_array("tip_step_cpu_us", f_cpu, reps);
+    }
+    printf("}\n");
     return 0;
 }
