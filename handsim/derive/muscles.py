@@ -25,6 +25,35 @@ MODELS = {
 
 PENNATION_SOURCE = "none (myo-sim has no pennation)"
 
+# Muscles whose fitted path is not MuJoCo's tendon as it stands, by myo-sim name: the
+# wrapping geoms left out of the tendon (the path is then the straight lines through its
+# sites), and why.  sampling.tendon_kinematics applies these; the muscle's JSON record
+# carries the note as `path_source`.
+PATH_EDITS = {
+    "RI2": {
+        "omit_wraps": ("2ndmcp_ellipsoid_wrap",),
+        "note": (
+            "myo-sim's RI2 tendon (sites RI2-P1, RI2-P2 on the 2nd metacarpal, then the "
+            "cylinder 2ndmcp_ellipsoid_wrap, r = 6.5 mm, with side site "
+            "2ndmcp_ellipsoid_site_RI2_side, then site RI2-P3 on the proximal phalanx) is "
+            "discontinuous in MuJoCo. In the cylinder's cross-section the insertion RI2-P3 "
+            "sits 0.6 mm outside the circle at zero MCP angles and moves inside it as the MCP "
+            "flexes. While it is outside, the straight path passes close to the cylinder's "
+            "axis and the side site sends the tendon round the cylinder on its own side, "
+            "dorsal to the MCP: an MCP extension moment arm of 4 to 8 mm. Once RI2-P3 is "
+            "inside the circle MuJoCo drops the wrap (an end point inside), and the length "
+            "falls by 5.6 to 10.7 mm at fixed posture. The wrapped branch is 12 % of the mcp2 "
+            "flexion x abduction range (MCP flexion below a bound that falls from 0.48 rad at "
+            "-0.26 rad abduction to 0 at +0.13 rad), the straight one the rest, where the "
+            "moment arm flexes the MCP by 3 to 8 mm. myo-sim's actuator length range (31.4 to "
+            "42.4 mm) spans the straight path (31.4 to 40.3 mm), not the wrapped one (up to "
+            "50.7 mm). A tendon cannot jump in length and the first dorsal interosseous "
+            "flexes the MCP, so the path fitted is the straight one, RI2-P1 -> RI2-P2 -> "
+            "RI2-P3, over the whole range: identical to MuJoCo's wherever MuJoCo does not "
+            "wrap."),
+    },
+}
+
 # The paper's Table 2: DoF -> muscles crossing it (paper names).  The paper's coupled
 # "CMC digit 4 & 5 flexion" has no counterpart in myo-sim (key None).
 _ALL = [p for p, _ in EXTRINSIC]
@@ -100,7 +129,8 @@ def muscle_parameters(model: mujoco.MjModel, mujoco_name: str) -> dict:
 
     MuJoCo normalises fibre length as range0 + (L - lengthrange0) / L0 with
     L0 = (lengthrange1 - lengthrange0) / (range1 - range0): L0 is the optimal fibre length
-    and the rest of the actuator length at range0 is tendon, L_slack = lr0 - range0 L0."""
+    and the rest of the actuator length at range0 is tendon, L_slack = lr0 - range0 L0.
+    A muscle in PATH_EDITS also gets `path_source`, the note on its edited path."""
     aid = actuator_id(model, mujoco_name)
     if model.actuator_gaintype[aid] != mujoco.mjtGain.mjGAIN_MUSCLE:
         raise ValueError(f"{mujoco_name}: not a MuJoCo muscle")
@@ -110,9 +140,41 @@ def muscle_parameters(model: mujoco.MjModel, mujoco_name: str) -> dict:
     if fmax <= 0:
         raise ValueError(f"{mujoco_name}: force must be given explicitly (gainprm[2] > 0)")
     l_ceopt = (lr1 - lr0) / (r1 - r0)
-    return {"f_max": fmax, "l_ceopt": l_ceopt, "l_slack": lr0 - r0 * l_ceopt}
+    out = {"f_max": fmax, "l_ceopt": l_ceopt, "l_slack": lr0 - r0 * l_ceopt}
+    if mujoco_name in PATH_EDITS:     # only edited paths carry the key (hand24 has none)
+        out["path_source"] = PATH_EDITS[mujoco_name]["note"]
+    return out
 
 
 def muscle_tendons(model: mujoco.MjModel, model_name: str) -> list[int]:
     return [tendon_of(model, mj) for _, mj in MODELS[model_name]]
 
+
+
+def path_edits(model: mujoco.MjModel, tendons) -> dict[int, list[int]]:
+    """{position in `tendons`: site ids of the straight path} for the tendons PATH_EDITS edits.
+
+    The edited path must be sites and omitted wrapping geoms only (no pulleys, no other
+    wraps), so that leaving the geoms out leaves a polyline through the sites."""
+    edited = {tendon_of(model, name): edit for name, edit in PATH_EDITS.items()
+              if mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, name) >= 0}
+    out = {}
+    for k, t in enumerate(tendons):
+        if int(t) not in edited:
+            continue
+        omit = set(edited[int(t)]["omit_wraps"])
+        sites = []
+        for w in range(model.tendon_adr[t], model.tendon_adr[t] + model.tendon_num[t]):
+            typ, obj = int(model.wrap_type[w]), int(model.wrap_objid[w])
+            if typ == int(mujoco.mjtWrap.mjWRAP_SITE):
+                sites.append(obj)
+            elif (typ in (int(mujoco.mjtWrap.mjWRAP_SPHERE), int(mujoco.mjtWrap.mjWRAP_CYLINDER))
+                  and mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, obj) in omit):
+                omit.discard(mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, obj))
+            else:
+                raise NotImplementedError(f"tendon {t}: wrap element {w} (type {typ}) is kept; "
+                                          "only straight site paths can be edited")
+        if omit:
+            raise ValueError(f"tendon {t} does not wrap around {', '.join(sorted(omit))}")
+        out[k] = sites
+    return out
