@@ -1,0 +1,112 @@
+"""The benchmark's command line: run every part, print the table, write the JSON."""
+from __future__ import annotations
+
+import argparse
+import platform
+import sys
+import tempfile
+import traceback
+from pathlib import Path
+
+from .. import fmu_build
+from .._paths import BUILD_DIR, FMU_SRC, PACKAGE_DIR
+from ..model import Model, read_model_file
+from . import core, fmu, mujoco_peer, report, scaling, stiff_reference
+from .timing import pin_one_core
+
+DEFAULT_JSON = BUILD_DIR / "bench.json"
+QUICK_REFERENCE_S = 0.5
+
+# repetitions per part: (full, quick)
+REPS = {"core": (31, 5), "tip": (41, 9), "scaling": (21, 5), "fmu": (15, 4), "mujoco": (15, 4), "reference": (3, 1)}
+
+
+def _cpu_model() -> str:
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine()
+
+
+def _fmu_is_current(path: Path, model_file: Path) -> bool:
+    """True if `path` exists and is newer than everything it is built from."""
+    if not path.is_file():
+        return False
+    inputs = [model_file, PACKAGE_DIR / "fmu_build.py", PACKAGE_DIR / "codegen.py",
+              *FMU_SRC.glob("*.c"), *FMU_SRC.glob("*.h")]
+    return all(path.stat().st_mtime >= p.stat().st_mtime for p in inputs if p.exists())
+
+
+def _fmu_path(arg: Path | None, spec: dict, model_file: Path, tmp: Path, progress) -> tuple[Path, str]:
+    if arg is not None:
+        return arg, "given"
+    default = fmu_build.default_output(spec)
+    if _fmu_is_current(default, model_file):
+        return default, "current build"
+    progress(f"building a fresh FMU ({default.name} is missing or older than its sources)")
+    out = tmp / "HandSim.fmu"
+    fmu_build.build_fmu(model_file, out)
+    return out, "built for this run"
+
+
+def run(quick: bool = False, model_name: str = "hand24", fmu_path: Path | None = None,
+        progress=lambda msg: None) -> dict:
+    """Every part of the benchmark; a part that fails is recorded under ``errors``."""
+    pinned = pin_one_core()
+    spec, model_file = read_model_file(model_name)
+    reps = {k: v[1] if quick else v[0] for k, v in REPS.items()}
+    r: dict = {"model": spec["name"], "model_size": f"{len(spec['dofs'])} DoF, {len(spec['muscles'])} muscles",
+               "quick": quick, "core_pinned": pinned, "cpu_model": _cpu_model(),
+               "python": platform.python_version(), "timing": "thread CPU time; medians over repetitions",
+               "repetitions": reps, "errors": {}}
+    model = Model(spec, model_file)
+
+    def part(name, fn):
+        try:
+            r[name] = fn()
+        except Exception as exc:   # a part that cannot run must not hide the others
+            r["errors"][name] = f"{type(exc).__name__}: {exc}"
+            progress(f"{name} failed:\n{traceback.format_exc()}")
+
+    part("core", lambda: core.run(spec, repetitions=reps["core"], tip_repetitions=reps["tip"], progress=progress))
+    with tempfile.TemporaryDirectory(prefix="handsim-bench-") as tmp:
+        def fmu_part():
+            path, how = _fmu_path(fmu_path, spec, model_file, Path(tmp), progress)
+            out = fmu.run(path, model, repetitions=reps["fmu"], progress=progress)
+            out["fmu_source"] = how
+            return out
+        part("fmu", fmu_part)
+    part("mujoco", lambda: mujoco_peer.run(model, repetitions=reps["mujoco"], progress=progress))
+    part("reference", lambda: stiff_reference.run(model, duration=QUICK_REFERENCE_S if quick else 4.0,
+                                                  repetitions=reps["reference"], progress=progress))
+    part("scaling_details", lambda: scaling.run(spec, repetitions=reps["scaling"], progress=progress))
+    r.update(report.headline(r))
+    r["targets"] = report.targets(r)
+    return r
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(prog="python -m handsim.bench",
+                                description="Benchmark of the handsim core, its FMU, MuJoCo's MyoHand and the "
+                                            "stiff reference; prints a table and writes JSON.")
+    p.add_argument("--quick", action="store_true", help="few repetitions, 0.5 s of the stiff reference (CI)")
+    p.add_argument("--json", type=Path, default=None, help=f"write the figures here (default {DEFAULT_JSON})")
+    p.add_argument("--model", default="hand24", help="model name or JSON path (default hand24)")
+    p.add_argument("--fmu", type=Path, default=None,
+                   help="FMU to time (default: the model's build/ FMU if current, else one built for the run)")
+    p.add_argument("--quiet", action="store_true", help="no progress messages on stderr")
+    args = p.parse_args(argv)
+
+    def progress(msg):
+        if not args.quiet:
+            print(f"[bench] {msg}", file=sys.stderr, flush=True)
+
+    r = run(args.quick, args.model, args.fmu, progress)
+    print("\n".join(report.lines(r)))
+    out = args.json or DEFAULT_JSON
+    report.write_json(r, out)
+    print(f"wrote {out}")
+    return 1 if r["errors"] else 0

@@ -1,0 +1,187 @@
+"""The core's own timings, from the C program ``fmu_src/tools/hs_bench.c`` compiled with
+a model's tables and the library's optimisation flags (no Python in the timed loop):
+the Rosenbrock step along the paper's test, its split into the residual with its
+Jacobians, the linear solve and the rest, and the cost of fingertip forces."""
+from __future__ import annotations
+
+import hashlib
+import json
+import re
+import subprocess
+import tempfile
+from contextlib import nullcontext
+from pathlib import Path
+from unittest import mock
+
+import numpy as np
+
+from .. import build, codegen
+from .._paths import BUILD_DIR, FMU_SRC
+from .timing import summary
+
+BENCH_MAIN = FMU_SRC / "tools" / "hs_bench.c"
+CACHE_DIR = BUILD_DIR / "bench"
+MUSCLE_LIMIT = re.compile(r"(#define\s+HS_MAX_MUS\s+)(\d+)")
+CFLAGS = tuple(f for f in build.CFLAGS if f not in ("-fPIC", "-fvisibility=hidden"))
+TIP_FORCE_N = 1.0
+
+
+class BenchError(RuntimeError):
+    """The benchmark program could not be built or a run failed."""
+
+
+def header_muscle_limit() -> int:
+    m = MUSCLE_LIMIT.search((FMU_SRC / "hs_model.h").read_text())
+    if not m:
+        raise BenchError("fmu_src/hs_model.h defines no HS_MAX_MUS")
+    return int(m.group(2))
+
+
+def _sources(muscle_limit: int | None) -> dict[str, str]:
+    """The core's sources by name, with HS_MAX_MUS raised to `muscle_limit` if given."""
+    names = build.CORE_SOURCES + build.CORE_HEADERS
+    src = {n: (FMU_SRC / n).read_text() for n in names}
+    if muscle_limit is not None:
+        text, count = MUSCLE_LIMIT.subn(lambda m: f"{m.group(1)}{int(muscle_limit)}", src["hs_model.h"])
+        if count != 1:
+            raise BenchError("cannot raise HS_MAX_MUS in hs_model.h")
+        src["hs_model.h"] = text
+    return src
+
+
+def _tables(model: dict, muscle_limit: int | None) -> str:
+    limit = mock.patch.object(codegen, "HS_MAX_MUS", muscle_limit) if muscle_limit else nullcontext()
+    with limit:
+        return codegen.generate_tables(model)
+
+
+def bench_program(model: dict, muscle_limit: int | None = None) -> Path:
+    """The benchmark program compiled for `model` (cached under build/bench by content).
+
+    With `muscle_limit` the core is compiled from a copy of its sources whose HS_MAX_MUS
+    (the bound on the muscles of one instance, fixed at compile time) is that number:
+    the scaling models have more muscles than the product's bound."""
+    src = _sources(muscle_limit)
+    tables = _tables(model, muscle_limit)
+    main = BENCH_MAIN.read_text()
+    h = hashlib.sha256()
+    for part in (tables, main, " ".join(CFLAGS), str(muscle_limit), *(src[n] for n in sorted(src))):
+        h.update(part.encode())
+        h.update(b"\0")
+    exe = CACHE_DIR / f"{model['name']}-{h.hexdigest()[:16]}-bench"
+    if exe.exists():
+        return exe
+    CACHE_DIR.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(prefix="handsim-bench-") as tmp:
+        d = Path(tmp)
+        for name, text in src.items():
+            (d / name).write_text(text)
+        (d / build.TABLES_FILE).write_text(tables)
+        (d / "hs_bench.c").write_text(main)
+        out = d / "hs_bench"
+        cmd = [build.compiler(), *CFLAGS, f"-I{d}", "-o", str(out), str(d / "hs_bench.c"),
+               *[str(d / s) for s in build.CORE_SOURCES], str(d / build.TABLES_FILE), "-lm"]
+        proc = subprocess.run(cmd, capture_output=True, text=True)
+        if proc.returncode:
+            raise BenchError(f"compiling the benchmark of {model['name']} failed:\n{proc.stderr.strip()}")
+        tmp_exe = exe.with_name(exe.name + ".tmp")
+        out.replace(tmp_exe)
+        tmp_exe.replace(exe)
+    return exe
+
+
+def run_program(exe: Path, h: float, repetitions: int, duration: float | None = None,
+                tip_force: float | None = None, trajectory: Path | None = None) -> dict:
+    """One run of the benchmark program: its JSON (per-repetition arrays, us)."""
+    cmd = [str(exe), repr(float(h)), str(int(repetitions))]
+    if duration is not None:
+        cmd += ["--duration", repr(float(duration))]
+    if tip_force is not None:
+        cmd += ["--tip-force", repr(float(tip_force))]
+    if trajectory is not None:
+        cmd += ["--trajectory", str(trajectory)]
+    proc = subprocess.run(cmd, capture_output=True, text=True)
+    name = exe.name.rsplit("-", 2)[0]
+    try:
+        out = json.loads(proc.stdout)
+    except json.JSONDecodeError:
+        raise BenchError(f"{name}: no result (exit {proc.returncode}): {proc.stderr.strip()}") from None
+    if "error" in out or proc.returncode:
+        raise BenchError(f"{name}: {out.get('error', proc.stderr.strip())}")
+    return out
+
+
+def read_trajectory(path: Path, nx: int) -> np.ndarray:
+    """States written by ``--trajectory``: (steps + 1, nx)."""
+    return np.fromfile(path, dtype=np.float64).reshape(-1, nx)
+
+
+def step_figures(raw: dict) -> dict:
+    """Figures of one program run: step cost (CPU and wall), real-time factor, split."""
+    h = raw["h"]
+    step, lin, solve = (summary(raw[k]) for k in ("step_cpu_us", "linearize_us", "linear_solve_us"))
+    rest = step["median"] - lin["median"] - solve["median"]
+    return {
+        "h": h, "steps": raw["steps"], "repetitions": raw["repetitions"], "duration_s": raw["duration"],
+        "muscles": raw["nmus"], "dofs": raw["nq"],
+        "step_us": step, "step_wall_us": summary(raw["step_wall_us"]),
+        "real_time_factor": h / (step["median"] * 1e-6),
+        "real_time_factor_wall": h / (summary(raw["step_wall_us"])["median"] * 1e-6),
+        "split": {
+            "residual_jacobians_us": lin, "linear_solve_us": solve, "rest_us": rest,
+            "residual_jacobians_pct": 100 * lin["median"] / step["median"],
+            "linear_solve_pct": 100 * solve["median"] / step["median"],
+            "rest_pct": 100 * rest / step["median"],
+        },
+    }
+
+
+def tip_force_figures(raw: dict) -> dict:
+    """Fingertip-force overhead from a ``--tip-force`` run: the median over repetitions of
+    each repetition's paired ratio (the two runs of a repetition are back to back)."""
+    zero, tip = np.asarray(raw["step_cpu_us"]), np.asarray(raw["tip_step_cpu_us"])
+    ratio = summary(100.0 * (tip / zero - 1.0))
+    return {"h": raw["h"], "force_per_tip_n": raw["tip_force_n"], "tips": 5, "repetitions": raw["repetitions"],
+            "step_us_zero": summary(zero), "step_us_force": summary(tip),
+            "overhead_pct": ratio["median"], "overhead_pct_spread": ratio}
+
+
+def key_of(h: float) -> str:
+    """'h3ms', 'h3_8ms': the JSON key of a step size."""
+    return f"h{h * 1e3:g}ms".replace(".", "_")
+
+
+def merge(raws: list[dict]) -> dict:
+    """Program runs of one configuration as one: the per-repetition arrays joined."""
+    out = dict(raws[0])
+    for k, v in raws[0].items():
+        if isinstance(v, list):
+            out[k] = [x for r in raws for x in r[k]]
+    out["repetitions"] = sum(r["repetitions"] for r in raws)
+    return out
+
+
+def rounds(configs: dict, repetitions: int, run_one, per_round: int = 4) -> dict:
+    """Run every configuration `repetitions` times in rounds of `per_round`, taking the
+    configurations in turn, so that a disturbance of some seconds (another program on
+    the core) spreads over all of them rather than spoiling one; {name: merged raw}."""
+    raws: dict[str, list[dict]] = {k: [] for k in configs}
+    done = 0
+    while done < repetitions:
+        n = min(per_round, repetitions - done)
+        for name, cfg in configs.items():
+            raws[name].append(run_one(cfg, n))
+        done += n
+    return {k: merge(v) for k, v in raws.items()}
+
+
+def run(model: dict, steps=(1e-3, 3e-3, 3.8e-3), repetitions: int = 21, tip_repetitions: int = 41,
+        progress=lambda msg: None) -> dict:
+    """Step figures at every h of `steps` and the fingertip-force overhead at 3 ms."""
+    exe = bench_program(model)
+    progress("core step h = " + ", ".join(f"{h * 1e3:g}" for h in steps) + " ms")
+    raw = rounds({key_of(h): h for h in steps}, repetitions, lambda h, n: run_program(exe, h, n))
+    out: dict = {"steps": {k: step_figures(v) for k, v in raw.items()}}
+    progress("fingertip forces")
+    out["tip_force"] = tip_force_figures(run_program(exe, 3e-3, tip_repetitions, tip_force=TIP_FORCE_N))
+    return out
