@@ -1,0 +1,9 @@
+"""The browser viewer of handsim: ``python -m viewer`` serves a viser app that steps the
+HandSim FMU in real time and draws the hand's bones posed by the model's own forward
+kinematics, with excitation sliders, posture presets and live stability readouts.
+
+Modules: ``__main__`` (command line and start-up checks), ``app`` (wiring, frame loop),
+``fmu`` (the FMU through fmpy), ``simulation`` (stepping thread, pacing), ``scene``
+(meshes, posing), ``controls`` (GUI), ``readouts`` (stability thread), ``equilibria``
+(posture presets), ``names`` (muscle groups, digits).
+"""

@@ -1,0 +1,224 @@
+"""The HandSim FMU through fmpy's FMU2Slave: open and check, reset, inputs, doStep, outputs.
+
+Everything the viewer does with the FMU goes through :class:`FmuDriver`; one thread
+(the simulation thread) owns it. FMU messages arrive through a Python logger behind
+fmpy's formatting proxy, so a refused call can be shown with the FMU's own words.
+"""
+from __future__ import annotations
+
+import ctypes
+import shutil
+import struct
+import tempfile
+import zipfile
+from pathlib import Path
+
+import numpy as np
+
+TIP_AXES = ("x", "y", "z")
+KNOWN_STATE_VERSIONS = (1, 2)   # serialized HandSim FMU states whose doubles this module can patch
+
+
+class FmuOpenError(Exception):
+    """The FMU file is missing, is not an FMU, or does not fit the model (one line)."""
+
+
+class FmuStepError(Exception):
+    """An FMI call failed; the message is the FMU's own explanation when it gave one."""
+
+
+def check_fmu_file(path: Path, how_to_build: str, shown: str | None = None) -> None:
+    """Fast checks before anything heavy is imported: the file exists and is an FMU zip.
+    `shown` is the path as the messages name it (default: as given)."""
+    path = Path(path)
+    name = shown or str(path)
+    if not path.exists():
+        raise FmuOpenError(f"{name} not found: run `{how_to_build}`")
+    if not path.is_file() or not zipfile.is_zipfile(path):
+        raise FmuOpenError(f"{name} is not a valid FMU (not a zip archive): rebuild it with `{how_to_build}`")
+    with zipfile.ZipFile(path) as z:
+        if "modelDescription.xml" not in z.namelist():
+            raise FmuOpenError(f"{name} is not a valid FMU (no modelDescription.xml): rebuild it with `{how_to_build}`")
+
+
+class FmuDriver:
+    """One co-simulation instance of the FMU for a given handsim Model (same GUID)."""
+
+    def __init__(self, path: Path, model, how_to_build: str):
+        import fmpy
+        from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
+                               fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
+
+        self.path = Path(path)
+        check_fmu_file(self.path, how_to_build)
+        try:
+            md = fmpy.read_model_description(str(self.path), validate=False)
+        except Exception as exc:  # noqa: BLE001 - any parse failure means "not a valid FMU"
+            raise FmuOpenError(f"{path} is not a valid FMU ({_one_line(exc)}): "
+                               f"rebuild it with `{how_to_build}`") from None
+        if md.coSimulation is None:
+            raise FmuOpenError(f"{path} has no co-simulation interface: rebuild it with `{how_to_build}`")
+        if md.guid != model.guid:
+            raise FmuOpenError(f"{path} was built from another model than {model.name} (GUID {md.guid}, "
+                               f"expected {model.guid}): rebuild it with `{how_to_build}` or pass the matching --model")
+        self.md = md
+        self.vr = {v.name: v.valueReference for v in md.modelVariables}
+        self.start = {v.name: v.start for v in md.modelVariables}
+        self.dof_names, self.muscle_names = model.dof_names, model.muscle_names
+        self.tips = [t for t in ("thumb", "index", "middle", "ring", "little")
+                     if all(f"fingertip_force.{t}.{a}" in self.vr for a in TIP_AXES)]
+        need = ([f"q.{n}" for n in self.dof_names] + [f"qd.{n}" for n in self.dof_names]
+                + [f"q0.{n}" for n in self.dof_names] + [f"excitation.{n}" for n in self.muscle_names]
+                + [f"activation.{n}" for n in self.muscle_names] + [f"force.{n}" for n in self.muscle_names])
+        missing = [n for n in need if n not in self.vr]
+        if missing:
+            raise FmuOpenError(f"{path} lacks the variable {missing[0]} (and {len(missing) - 1} more): "
+                               f"rebuild it with `{how_to_build}`")
+        self.vr_exc = [self.vr[f"excitation.{n}"] for n in self.muscle_names]
+        self.vr_q0 = [self.vr[f"q0.{n}"] for n in self.dof_names]
+        self.vr_tip = [self.vr[f"fingertip_force.{t}.{a}"] for t in self.tips for a in TIP_AXES]
+        self.vr_out = ([self.vr[f"q.{n}"] for n in self.dof_names] + [self.vr[f"qd.{n}"] for n in self.dof_names]
+                       + [self.vr[f"activation.{n}"] for n in self.muscle_names]
+                       + [self.vr[f"force.{n}"] for n in self.muscle_names])
+        self.q_start = np.array([float(self.start[f"q0.{n}"]) for n in self.dof_names])
+        self.solver_h = float(self.start.get("solver.h") or 0.001)
+        self.messages: list[str] = []
+        self._tmp = tempfile.mkdtemp(prefix="handsim-viewer-")
+        try:
+            unzipdir = fmpy.extract(str(self.path), unzipdir=self._tmp)
+            self._slave = FMU2Slave(guid=md.guid, unzipDirectory=unzipdir,
+                                    modelIdentifier=md.coSimulation.modelIdentifier, instanceName="viewer")
+        except Exception as exc:  # noqa: BLE001
+            shutil.rmtree(self._tmp, ignore_errors=True)
+            raise FmuOpenError(f"{path} cannot be loaded on this platform ({_one_line(exc)}): "
+                               f"rebuild it with `{how_to_build}`") from None
+        cb = fmi2CallbackFunctions()
+        cb.logger = fmi2CallbackLoggerTYPE(self._log)
+        cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(fmpy.calloc)
+        cb.freeMemory = fmi2CallbackFreeMemoryTYPE(fmpy.free)
+        try:
+            from fmpy.logging import addLoggerProxy
+            addLoggerProxy(ctypes.byref(cb))
+        except Exception:  # noqa: BLE001 - messages then arrive unformatted; still readable
+            pass
+        self._callbacks = cb            # keep the C callbacks alive as long as the instance
+        try:
+            self._slave.instantiate(callbacks=cb, loggingOn=False)
+        except Exception as exc:  # noqa: BLE001
+            shutil.rmtree(self._tmp, ignore_errors=True)
+            raise FmuOpenError(f"{path} refused to instantiate ({self.last_message() or _one_line(exc)}): "
+                               f"rebuild it with `{how_to_build}`") from None
+        self._initialized = False
+        self.time = 0.0
+
+    # --- messages ---------------------------------------------------------------
+    def _log(self, env, instance, status, category, message):
+        text = message.decode("utf-8", "replace").replace("%%", "%") if message else ""
+        self.messages.append(text)
+        del self.messages[:-20]
+
+    def last_message(self) -> str:
+        return self.messages[-1] if self.messages else ""
+
+    def _call(self, what: str, fn, *args):
+        n = len(self.messages)
+        try:
+            return fn(*args)
+        except Exception as exc:  # noqa: BLE001 - fmpy raises FMICallException
+            new = self.messages[n:]
+            raise FmuStepError(new[-1] if new else f"{what}: {_one_line(exc)}") from None
+
+    # --- life cycle -------------------------------------------------------------
+    def reset(self, q0=None, u=None, tip=None):
+        """Back to rest (zero velocities and activations, muscles balanced) at q0
+        (default: the FMU's start posture), time 0, with the given inputs."""
+        s = self._slave
+        if self._initialized:
+            self._call("fmi2Reset", s.reset)
+        q0 = self.q_start if q0 is None else np.asarray(q0, float)
+        self._call("fmi2SetupExperiment", s.setupExperiment, None, 0.0)
+        self._call("fmi2EnterInitializationMode", s.enterInitializationMode)
+        self._call("fmi2SetReal(q0)", s.setReal, self.vr_q0, [float(v) for v in q0])
+        self.set_inputs(u if u is not None else np.zeros(len(self.vr_exc)), tip)
+        self._call("fmi2ExitInitializationMode", s.exitInitializationMode)
+        self._initialized = True
+        self.time = 0.0
+
+    def set_inputs(self, u, tip=None):
+        """Excitations (one per muscle, clipped to 0..1) and fingertip forces ((ntips, 3) N)."""
+        u = np.clip(np.asarray(u, float), 0.0, 1.0)
+        self._call("fmi2SetReal(excitation)", self._slave.setReal, self.vr_exc, u.tolist())
+        if self.vr_tip:
+            f = np.zeros(len(self.vr_tip)) if tip is None else np.asarray(tip, float).reshape(-1)
+            self._call("fmi2SetReal(fingertip_force)", self._slave.setReal, self.vr_tip, f.tolist())
+
+    def do_step(self, H: float):
+        """One communication step; on failure the FMU is back at the last good point."""
+        self._call("fmi2DoStep", self._slave.doStep, self.time, H)
+        self.time += H
+
+    def outputs(self):
+        """(q, qd, activation, force) at the current communication point."""
+        v = np.array(self._call("fmi2GetReal", self._slave.getReal, self.vr_out))
+        nq, nm = len(self.dof_names), len(self.muscle_names)
+        return v[:nq], v[nq:2 * nq], v[2 * nq:2 * nq + nm], v[2 * nq + nm:]
+
+    def set_state(self, x, u, t: float = 0.0) -> bool:
+        """Start at state x (e.g. an equilibrium) with excitations u, xdot = 0, at time t,
+        through fmi2DeSerializeFMUstate/fmi2SetFMUstate. Call after reset(q0=x's angles).
+        The serialized state is a header, four ints, then the doubles time, start_time,
+        solver.h, q0, u, u_prev, fingertip forces, x, xdot (HSFMUST versions 1 and 2).
+        Returns False (and changes nothing) for another layout, when the FMU refuses the
+        patched state, or when its outputs then do not show x."""
+        s = self._slave
+        nq, nm = len(self.dof_names), len(self.muscle_names)
+        nx = 2 * nq + 2 * nm
+        x = np.asarray(x, float)
+        u = np.clip(np.asarray(u, float), 0.0, 1.0)
+        if x.shape != (nx,) or u.shape != (nm,):
+            return False
+        state = None
+        try:
+            state = self._call("fmi2GetFMUstate", s.getFMUstate)
+            raw = bytearray(self._call("fmi2SerializeFMUstate", s.serializeFMUstate, state))
+            if raw[:8] != b"HSFMUST\0":
+                return False
+            version, header, total, snq, snm = struct.unpack_from("=IIQII", raw, 8)
+            ntip = 15
+            size = header + 16 + 8 * (3 + nq + 2 * nm + ntip + 2 * nx)
+            if version not in KNOWN_STATE_VERSIONS or snq != nq or snm != nm or total != len(raw) or size != len(raw):
+                return False
+            off = header + 16
+            struct.pack_into("=d", raw, off, float(t))            # time
+            off += 8 * (3 + nq)                                    # time, start_time, h, q0
+            struct.pack_into(f"={nm}d", raw, off, *u)              # u
+            struct.pack_into(f"={nm}d", raw, off + 8 * nm, *u)     # u_prev (no du at the first step)
+            off += 8 * (2 * nm + ntip)                             # u, u_prev, tip
+            struct.pack_into(f"={nx}d", raw, off, *x)              # x
+            struct.pack_into(f"={nx}d", raw, off + 8 * nx, *np.zeros(nx))  # xdot
+            state = self._call("fmi2DeSerializeFMUstate", s.deSerializeFMUstate, bytes(raw), state)
+            self._call("fmi2SetFMUstate", s.setFMUstate, state)
+        except FmuStepError:
+            return False
+        finally:
+            if state is not None:
+                try:
+                    s.freeFMUstate(state)
+                except Exception:  # noqa: BLE001
+                    pass
+        q, _, a, _ = self.outputs()
+        self.time = float(t)
+        return bool(np.allclose(q, x[:nq], rtol=0, atol=1e-12) and np.allclose(a, x[2 * nq + nm:], rtol=0, atol=1e-12))
+
+    def close(self):
+        try:
+            if self._initialized:
+                self._slave.terminate()
+            self._slave.freeInstance()
+        except Exception:  # noqa: BLE001 - shutting down
+            pass
+        shutil.rmtree(self._tmp, ignore_errors=True)
+
+
+def _one_line(exc: BaseException) -> str:
+    return " ".join(str(exc).split()) or type(exc).__name__
