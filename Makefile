@@ -4,6 +4,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed-stamp
 FMU := build/HandSim.fmu
+FMU37 := build/HandSim37.fmu
 
 .PHONY: install model fmu demo test bench paper clean
 
@@ -21,9 +22,12 @@ model: $(STAMP)
 $(FMU): $(STAMP) build_fmu.py handsim/*.py handsim/data/hand24.json fmu_src/*.c fmu_src/*.h
 	$(PY) build_fmu.py
 
-fmu: $(FMU)
+$(FMU37): $(STAMP) build_fmu.py handsim/*.py handsim/data/hand37.json fmu_src/*.c fmu_src/*.h
+	$(PY) build_fmu.py --model hand37
 
-demo: $(FMU)
+fmu: $(FMU) $(FMU37)
+
+demo: $(FMU) $(FMU37)
 	$(PY) -m viewer
 
 test: $(FMU)
