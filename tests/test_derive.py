@@ -118,7 +118,13 @@ def test_json_structure(mj):
         assert np.abs(R.T @ R - np.eye(3)).max() < 1e-10 and np.linalg.det(R) > 0
     assert set(mj["muscle_constants"]) == {"W", "v_max", "A", "g_max", "u_max", "k_rel",
                                            "PEE_slack", "k_lin", "damping", "T_act", "T_deact"}
-    assert mj["postures"] == {} and set(mj["fingertips"]) == {"thumb", "index", "middle", "ring", "little"}
+    assert set(mj["postures"]) == {"A", "B", "C", "L"} and set(mj["fingertips"]) == {"thumb", "index", "middle", "ring", "little"}
+    dof_names = {d["name"] for d in mj["dofs"]}
+    for posture in mj["postures"].values():
+        assert set(posture) <= dof_names
+        for name, q in posture.items():
+            lo, hi = next(d["range"] for d in mj["dofs"] if d["name"] == name)
+            assert lo - 1e-9 <= q <= hi + 1e-9, (name, q)
     for m in mj["muscles"]:
         E = np.array(m["exponents"])
         assert E.shape == (len(m["coefficients"]), len(m["dofs"])) == (m["fit"]["n_terms"], len(m["dofs"]))

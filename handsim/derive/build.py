@@ -7,7 +7,7 @@ import time
 
 import numpy as np
 
-from . import arm_posture, inertia, muscles, myosim, passive, sampling, tree
+from . import arm_posture, inertia, muscles, myosim, passive, postures, sampling, tree
 from . import paths as fitpaths
 
 FORMAT_VERSION = 1
@@ -106,7 +106,8 @@ def derive(model_name: str = "hand24", log=_log_default) -> dict:
         "passive_source": passive.PASSIVE_SOURCE,
         "armature": 0.0,
         "table2_differences": muscles.table2_differences(crossed),
-        "postures": {},
+        "postures": postures.derive_postures(dofs, tips, posture.palm_normal_base),
+        "postures_source": postures.POSTURES_SOURCE,
         "fingertips": tips,
         "fingertips_source": FINGERTIP_SOURCE,
     }
@@ -161,7 +162,7 @@ def fit_muscles(model, posture, tr, model_name, log) -> list[dict]:
         dropped = [j for j in range(len(tr["dofs"])) if j not in cr]
         out.append({
             "name": name, "mujoco_name": mj,
-            **muscles.muscle_parameters(model, mj),
+            **muscles.reconcile_with_path(muscles.muscle_parameters(model, mj), model, mj, Ltr[:, k]),
             "pennation_opt": 0.0, "pennation_source": muscles.PENNATION_SOURCE,
             "dofs": cr,
             "exponents": fit.exponents.tolist(),

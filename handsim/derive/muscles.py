@@ -146,6 +146,36 @@ def muscle_parameters(model: mujoco.MjModel, mujoco_name: str) -> dict:
     return out
 
 
+# A muscle whose path can get shorter than its tendon slack length plus this many optimal
+# fibre lengths has no force balance there (the fibre would need a length near zero):
+# MuJoCo's stored length range then does not describe the path in this hand.
+SLACK_MARGIN = 0.1
+
+
+FIBRE_SPAN = (0.5, 1.5)   # fibre lengths (in L_CEopt) a reconciled muscle spans over its path
+
+
+def reconcile_with_path(params: dict, model: mujoco.MjModel, mujoco_name: str, lengths) -> dict:
+    """L_CEopt and L_slack refitted to the path's sampled length range, for a muscle whose
+    stored MuJoCo length range does not fit its path in this hand (myo-sim's RI5: stored
+    42.5-46.3 mm, path 27.1-41.8 mm, which leaves it shorter than its tendon in 36 % of the
+    joint range). The fibre is made to span 0.5-1.5 optimal lengths over the sampled path
+    range (keeping MuJoCo's L_CEopt if that is longer); other muscles are left as they are."""
+    lo, hi = float(min(lengths)), float(max(lengths))
+    spare = (lo - params["l_slack"]) / params["l_ceopt"]
+    if spare >= SLACK_MARGIN:
+        return params
+    aid = actuator_id(model, mujoco_name)
+    lr0, lr1 = (float(x) for x in model.actuator_lengthrange[aid])
+    l_ceopt = max(params["l_ceopt"], (hi - lo) / (FIBRE_SPAN[1] - FIBRE_SPAN[0]))
+    return {**params, "l_ceopt": l_ceopt, "l_slack": lo - FIBRE_SPAN[0] * l_ceopt,
+            "parameters_source": (f"refitted to the sampled path length range {lo * 1e3:.1f}-{hi * 1e3:.1f} mm "
+                                  f"(fibre {FIBRE_SPAN[0]}-{FIBRE_SPAN[1]} optimal lengths over it): myo-sim's "
+                                  f"stored range {lr0 * 1e3:.1f}-{lr1 * 1e3:.1f} mm would leave the muscle-tendon "
+                                  f"unit {-spare:.2f} optimal fibre lengths shorter than its tendon slack "
+                                  "length within the joint ranges")}
+
+
 def muscle_tendons(model: mujoco.MjModel, model_name: str) -> list[int]:
     return [tendon_of(model, mj) for _, mj in MODELS[model_name]]
 

@@ -1,0 +1,264 @@
+"""report.md from the results dict: tables with the paper's values beside ours, the
+figures embedded, the findings."""
+from __future__ import annotations
+
+import numpy as np
+
+from ..derive.postures import POSTURES_SOURCE
+from . import published
+
+
+def _f(v, fmt=".3g", none="n/a"):
+    if v is None:
+        return none
+    if isinstance(v, float) and not np.isfinite(v):
+        return none
+    return format(v, fmt)
+
+
+def _table(header, rows) -> str:
+    out = ["| " + " | ".join(header) + " |", "|" + "|".join("---" for _ in header) + "|"]
+    out += ["| " + " | ".join(str(c) for c in r) + " |" for r in rows]
+    return "\n".join(out)
+
+
+def _figure(figs: dict, key: str, caption: str) -> str:
+    return f"![{caption}]({figs[key]})\n\n*{caption}*\n" if key in figs else ""
+
+
+def header(res: dict) -> str:
+    m = res["model"]
+    mode = ("quick (`--quick`: 5 step sizes, the reference checked against rtol 1e-8)" if res["quick"]
+            else "full (17 step sizes, the reference checked against rtol 1e-10)")
+    d = res.get("durations_s", {})
+    lines = [
+        "# Reproduction of Blana et al. 2017, \"Real-time simulation of hand motion for prosthesis control\"",
+        "",
+        f"Model `{m['name']}` ({m['nq']} DoF, {m['nmus']} muscles, {m['nx']} states; GUID `{m['guid']}`). "
+        f"{m.get('dof_count_note', '')}. Run: {mode}; written by `python -m handsim.paper`.",
+        "",
+        "Durations (wall clock, s): " + ", ".join(f"{k.replace('_', ' ')} {v:.1f}" for k, v in d.items())
+        + (f"; the equilibria were {res['equilibria_source']}" if res.get("equilibria_source") else "") + ".",
+        "",
+    ]
+    return "\n".join(lines)
+
+
+def summary(res: dict) -> str:
+    sw = res.get("step_size", {})
+    rows = [
+        ["DoF / states", f"{published.DOF_COUNT} / {published.STATE_COUNT}",
+         f"{res['model']['nq']} / {res['model']['nx']}"],
+        ["CPU time per step", f"{published.CPU_PER_STEP_S * 1e3:.2f} ms",
+         f"{_f((sw.get('cpu_per_step_median_s') or float('nan')) * 1e6, '.1f')} us"],
+        ["largest stable h", "3.80 ms", f"{_f((sw.get('max_stable_h') or float('nan')) * 1e3)} ms"],
+        ["RMS error there", "0.6 deg", f"{_f(sw.get('rms_at_max_stable_deg'))} deg"],
+        ["real-time factor at that h", f"{published.REALTIME_FACTOR}", _f(sw.get("realtime_factor_at_max_stable"), ".0f")],
+        ["reference mean step", "0.14 ms (ode15s)",
+         f"{_f((sw.get('reference', {}).get('mean_step_s') or float('nan')) * 1e3)} ms (Radau rtol "
+         f"{sw.get('reference', {}).get('rtol', float('nan')):g})"],
+    ]
+    eq = res.get("equilibria", {})
+    for p in eq:
+        pm = published.MRE.get(p, {})
+        rows.append([f"MRE {p} min / max (1/s)", f"{pm.get('min', 'n/a')} / {pm.get('max', 'n/a')}",
+                     f"{eq[p]['min']['mre']:.2f} / {eq[p]['max']['mre']:.2f}"])
+    return "## Summary\n\n" + _table(["quantity", "paper", "ours"], rows) + "\n"
+
+
+def simulation_section(res: dict, figs: dict) -> str:
+    ts = res.get("test_simulation")
+    if not ts:
+        return ""
+    s = ts["summary"]
+    src = ("the FMU through fmpy (" + ts["fmu"] + ")" if ts["source"] == "fmu"
+           else "the core stepper (no FMU: " + ts["fmu"] + ")")
+    rows = [[f"{k}", _f(s["wrist_flexion_deg"][k], ".1f"), _f(s["wrist_deviation_deg"][k], ".1f")]
+            for k in s["wrist_flexion_deg"]]
+    text = [
+        "## 1. Test simulation (figure 2)",
+        "",
+        f"Every excitation ramps from 0 to 1 over 0-0.2 s, holds 1 until 1.0 s, then 0 until 4 s; passive "
+        f"start (wrist straight, fingers at relaxed extension, forearm upright). Run through {src}, "
+        f"h = {ts['h'] * 1e3:g} ms ({ts['n_steps']} steps, {ts['wall_s']:.2f} s wall). The core stepper fed "
+        f"the same inputs agrees to {ts['max_diff_to_core_deg']:.2g} deg.",
+        "",
+        _table(["time", "wrist flexion (deg)", "wrist deviation (deg)"], rows),
+        "",
+        f"Mean flexion of the finger joints (MCP, PIP, DIP of digits 2-5): peak "
+        f"{s['finger_flexion_peak_mean_deg']:.1f} deg during full excitation; "
+        + ", ".join(f"{k}: {v:.1f}" for k, v in s["finger_flexion_mean_deg"].items()) + " deg.",
+        "",
+        _figure(figs, "test_simulation", "Figure 2: all angles against time (positive wrist flexion: palmar; "
+                "thumb flexion is negative)"),
+    ]
+    return "\n".join(text)
+
+
+def sweep_section(res: dict, figs: dict) -> str:
+    sw = res.get("step_size")
+    if not sw:
+        return ""
+    ref = sw["reference"]
+    chk = ref.get("check")
+    rows = []
+    for p in sw["sweep"]:
+        rows.append([f"{p['h'] * 1e3:.4g}", p["n_steps"], _f(p["rms_deg"]), _f(p["cpu_per_step_s"] and p["cpu_per_step_s"] * 1e6, ".1f"),
+                     _f(p["realtime_factor"], ".0f"), "yes" if p["stable"] else "no", p["failure"] or ""])
+    thr = sw.get("threshold") or {}
+    text = [
+        "## 2. Step size (figure 3)",
+        "",
+        "For each h the test runs on the grid t_k = k h up to the last whole step in 4 s, with the "
+        "excitation sampled at the grid points (as the FMU does); an h that does not divide 0.2 s and 1.0 s "
+        "sees the breakpoints at the next grid point, which is part of its error. The reference is scipy's "
+        f"Radau (exact Jacobian, restarted at the breakpoints) at rtol {ref['rtol']:g}, atol {ref['atol']:g}, "
+        "kept as dense output and compared at every grid point; the RMS is over all angles and all points. "
+        "Stable: every step completed (a step raising CoreError is unstable) and RMS < 5 deg. CPU time per step: "
+        "`Model.simulate_steps` (all steps in one call to the core, no Python timed), process CPU time, median "
+        "over repetitions, on this machine.",
+        "",
+        f"Reference: {ref['nsteps']} steps (mean {ref['mean_step_s'] * 1e3:.3f} ms; the paper's ode15s averaged "
+        f"0.14 ms), {ref['nfev']} evaluations of g, {ref['cpu_s']:.0f} s CPU."
+        + (f" Its own error, against Radau at rtol {chk['rtol']:g} on a 1 ms grid: RMS {chk['rms_deg']:.2e} deg, "
+           f"max {chk['max_deg']:.2e} deg" + (" (an upper bound: the check run is the looser one)"
+                                              if chk["rtol"] > ref["rtol"] else "") + "." if chk else ""),
+        "",
+        _table(["h (ms)", "steps", "RMS error (deg)", "CPU/step (us)", "real-time factor", "stable", "failure"], rows),
+        "",
+        f"**Largest stable h**: {_f((sw['max_stable_h'] or float('nan')) * 1e3)} ms, RMS error "
+        f"{_f(sw['rms_at_max_stable_deg'])} deg there (paper: 3.80 ms, 0.6 deg). Largest swept h with it and every "
+        f"smaller swept h stable: {_f((sw.get('max_stable_h_swept') or float('nan')) * 1e3)} ms "
+        f"(RMS {_f(sw.get('rms_at_max_stable_swept_deg'))} deg); from there a bisection towards the next, unstable, "
+        f"swept h refines the limit. Observed order of the error (slope up to 2 ms): {_f(sw.get('error_order'))}.",
+    ]
+    if thr:
+        text.append(f"Bisection ({thr['bisection_steps']} steps): stable at {thr['last_stable_h'] * 1e3:.4g} ms "
+                    f"(RMS {_f(thr['rms_at_last_stable_deg'])} deg), unstable at {thr['first_unstable_h'] * 1e3:.4g} ms "
+                    f"({thr['failure_at_first_unstable']}).")
+    at = sw.get("at_paper_h")
+    if at:
+        text.append(f"At h = {at['h'] * 1e3:.4g} ms (nearest to the paper's 3.8 ms): RMS {_f(at['rms_deg'])} deg.")
+    text += ["", _figure(figs, "step_size", "Figure 3: error against the reference and CPU time per step against h")]
+    return "\n".join(text)
+
+
+def posture_section(res: dict, figs: dict) -> str:
+    eq = res.get("equilibria")
+    if not eq:
+        return ""
+    targets = res["postures"]["targets_deg"]
+    dofs = res["model"]["dof_names"]
+    misses = res["postures"].get("thumb_target_miss_mm", {})
+    text = [
+        "## 3. Postures A, B, C, L and their active equilibria (table 3, figure 4)",
+        "",
+        "Targets (stored in the model file's `postures`, derived by `handsim/derive/postures.py`): "
+        + POSTURES_SOURCE + ".",
+        "",
+    ]
+    if misses:
+        text.append("Thumb-tip distance from its target after the fit: "
+                    + ", ".join(f"{k} {v:.1f} mm" for k, v in misses.items())
+                    + " (the model's thumb does not reach further within its ranges).")
+        text.append("")
+    rows = [[p, published.POSTURES.get(p, "")] + [f"{targets[p][d]:.1f}" for d in dofs] for p in targets]
+    text += [_table(["posture", "paper's description"] + dofs, rows), "",
+             _figure(figs, "postures", "Target postures from the model's forward kinematics (anterior and lateral "
+                     "views, as the paper's figure 1)"), ""]
+    text += [
+        "Active equilibrium (eq 8): f(x, 0, u) = 0 with 0 <= u <= 1, lexicographic: first the smallest posture "
+        "error (sum of squared angle errors) an equilibrium allows (penalty continuation with scipy's bounded "
+        "least squares from three fixed starts), then the least or the most sum of u^2 (SLSQP, angles held at "
+        "the first stage's solution); a Newton polish on q makes the residual exact. "
+        "`handsim.equilibrium.equilibrium(model, posture, effort)`.",
+        "",
+    ]
+    rows = []
+    for p, ds in eq.items():
+        for e, d in ds.items():
+            rows.append([p, e, f"{d['residual']:.1e}", f"{d['effort_value']:.3f}", f"{d['posture_error_max_deg']:.2f}",
+                         f"{d['posture_error_rms_deg']:.2f}", "yes" if d["success"] else "no", d["status"]])
+    text += [_table(["posture", "effort", "max abs f(x,0,u)", "sum u^2", "max posture error (deg)",
+                     "RMS posture error (deg)", "residual <= 1e-8", "solver status"], rows), ""]
+    rows = []
+    for p, ds in eq.items():
+        for e, d in ds.items():
+            rows.append([f"{p} {e}"] + [f"{d['posture_error_deg'][n]:+.1f}" for n in dofs])
+    text += ["Remaining posture error per DoF (reached minus target, deg):", "",
+             _table(["equilibrium"] + dofs, rows), "",
+             _figure(figs, "reached", "The equilibria's angles (min effort, solid) over the targets (dashed)"),
+             _figure(figs, "excitations", "Figure 4: the excitations of each equilibrium, min and max effort")]
+    return "\n".join(text)
+
+
+def stability_section(res: dict, figs: dict) -> str:
+    eq = res.get("equilibria")
+    if not eq:
+        return ""
+    rows = []
+    for p, ds in eq.items():
+        pm = published.MRE.get(p, {})
+        for e, d in ds.items():
+            dom = ", ".join(f"{n} {w:.2f}" for n, w in d["dominant_dofs"])
+            rows.append([p, e, pm.get(e, "n/a"), f"{d['mre']:.2f}", _f(d["time_constant"], ".3f"), d["n_unstable"],
+                         dom, _f(d.get("eig_check_rel_err"), ".1e")])
+    text = [
+        "## 4. Stability (table 4)",
+        "",
+        "At each equilibrium A = -(df/dxdot)^-1 df/dx (eq 10, the core's analytic Jacobians); MRE is the largest "
+        "real part of its eigenvalues, 1/MRE its time constant. Dominant DoFs: the angle components of the most "
+        "unstable eigenvector, as shares of their squared norm. Check: the eigenvalues of a finite-difference "
+        "linearisation of g(x, u) (`Model.state_derivative`, central differences with one Richardson step), "
+        "paired one to one; largest |difference| / max(|lambda|, 1/s).",
+        "",
+        _table(["posture", "effort", "paper MRE (1/s)", "our MRE (1/s)", "1/MRE (s)", "unstable eigenvalues",
+                "dominant DoFs of the most unstable mode", "eigenvalue check"], rows),
+        "",
+    ]
+    rows = []
+    for p, ds in eq.items():
+        for e, d in ds.items():
+            w = d.get("wrist_stiffness")
+            if w:
+                rows.append([p, e, ", ".join(f"{v:.2f}" for v in w["K_eig"]), ", ".join(f"{v:.2f}" for v in w["G_eig"]),
+                             ", ".join(f"{v:.2f}" for v in w["rest_eig"]), f"{w['muscle_force_N']:.0f}"])
+    text += [
+        "Wrist stiffness at each equilibrium (eigenvalues of the symmetric part, N m/rad): K = -dtau/dq with the "
+        "excitations fixed and the muscles in force balance; G = -sum F dr/dq, the part from the moment arms "
+        "changing with the angle at fixed muscle forces; K - G the rest (muscle force-length and tendon, passive, "
+        "gravity). Total muscle force in N.",
+        "",
+        _table(["posture", "effort", "K", "G (moment arms)", "K - G", "sum of muscle forces (N)"], rows),
+        "",
+        _figure(figs, "mre", "Table 4 as bars: our MRE beside the paper's"),
+        _figure(figs, "eigenvalues", "Eigenvalues of A in the complex plane (symmetric-log axes)"),
+    ]
+    return "\n".join(text)
+
+
+def findings_section(findings: list) -> str:
+    text = ["## 5. Findings", ""]
+    for k, f in enumerate(findings, 1):
+        text += [f"**{k}. {f['claim']}: {f['verdict']}.** Paper: {f['paper']}. Ours: {f['ours']}.", "",
+                 f"{f['explanation']}", ""]
+    return "\n".join(text)
+
+
+DIFFERENCES = """## Known model differences
+
+- 22 DoF, not 23: myo-sim's hand has no coupled CMC 4/5 flexion (92 states, the paper's 94).
+- Muscle data from myo-sim (MuJoCo relations for L_CEopt and L_slack, F_max as in myo-sim, no pennation); for
+  example EDCL's F_max of 139.4 N makes the little finger's PIP and DIP extend at full excitation.
+- Finger inertias from the bone meshes scaled to myo-sim's masses (myo-sim's placeholders are about a thousand
+  times too large); no armature.
+- Reference solver: scipy's Radau at rtol 1e-9 where the paper used MATLAB's ode15s at its defaults; optimiser:
+  scipy (bounded least squares, SLSQP) where the paper used SNOPT.
+- Posture targets: the paper gives no joint angles; ours are chosen from its descriptions (section 3).
+"""
+
+
+def write_report(res: dict, figs: dict, findings: list) -> str:
+    parts = [header(res), summary(res), simulation_section(res, figs), sweep_section(res, figs), posture_section(res, figs),
+             stability_section(res, figs), findings_section(findings), DIFFERENCES]
+    return "\n".join(p for p in parts if p) + "\n"

@@ -1,0 +1,233 @@
+"""Run every experiment and write DIR/report.md, DIR/results.json and the figures.
+
+Everything is written into a temporary directory next to DIR and renamed into place at
+the end, so a failed run leaves no partial output (and an earlier DIR stays as it was)."""
+from __future__ import annotations
+
+import json
+import math
+import os
+import shutil
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from ..derive import postures as posture_targets
+from ..equilibrium import posture_target, single_threaded_blas
+from ..model import ModelFileError, load_model
+from . import experiments, figures, findings, published, report
+
+FIGURES = {"test_simulation": "fig2_test_simulation.png", "step_size": "fig3_step_size.png",
+           "postures": "fig1_postures.png", "reached": "postures_reached.png",
+           "excitations": "fig4_excitations.png", "eigenvalues": "eigenvalues.png", "mre": "table4_mre.png"}
+
+
+class PaperError(Exception):
+    """A run that cannot start or finish: bad output directory, model or posture."""
+
+
+def jsonable(obj):
+    """Plain JSON types; non-finite numbers become null; keys starting with '_' are dropped."""
+    if isinstance(obj, dict):
+        return {str(k): jsonable(v) for k, v in obj.items() if not str(k).startswith("_")}
+    if isinstance(obj, (list, tuple)):
+        return [jsonable(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return jsonable(obj.tolist())
+    if isinstance(obj, (bool, np.bool_)):
+        return bool(obj)
+    if isinstance(obj, (int, np.integer)):
+        return int(obj)
+    if isinstance(obj, (float, np.floating)):
+        return float(obj) if math.isfinite(obj) else None
+    if isinstance(obj, complex):
+        return [obj.real, obj.imag]
+    if isinstance(obj, Path):
+        return str(obj)
+    return obj
+
+
+def _prepare_output(out: Path) -> tuple[Path, list[Path]]:
+    """Check DIR can be written; create missing parents (returned, to remove on failure);
+    return a fresh temporary directory next to DIR."""
+    if out.exists() and not out.is_dir():
+        raise PaperError(f"--out {out} exists and is not a directory")
+    parent = out.resolve().parent
+    created = []
+    p = parent
+    while not p.exists():
+        created.append(p)
+        p = p.parent
+    try:
+        for d in reversed(created):
+            d.mkdir()
+    except OSError as exc:
+        _remove_dirs(created)
+        raise PaperError(f"cannot create the parent directory of --out {out}: {exc.strerror or exc}") from None
+    if not os.access(parent, os.W_OK | os.X_OK) or (out.exists() and not os.access(out, os.W_OK | os.X_OK)):
+        _remove_dirs(created)
+        raise PaperError(f"--out {out} is not writable")
+    try:
+        tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.partial-", dir=parent))
+    except OSError as exc:
+        _remove_dirs(created)
+        raise PaperError(f"--out {out} is not writable: {exc.strerror or exc}") from None
+    umask = os.umask(0)
+    os.umask(umask)
+    os.chmod(tmp, 0o777 & ~umask)          # mkdtemp makes it private; DIR is an ordinary directory
+    return tmp, created
+
+
+def _remove_dirs(created):
+    for d in created:               # innermost first
+        try:
+            d.rmdir()
+        except OSError:
+            pass
+
+
+def _swap_into_place(tmp: Path, out: Path):
+    if out.exists():
+        old = Path(tempfile.mkdtemp(prefix=f".{out.name}.old-", dir=out.resolve().parent))
+        os.rmdir(old)
+        os.replace(out, old)
+        os.replace(tmp, out)
+        shutil.rmtree(old, ignore_errors=True)
+    else:
+        os.replace(tmp, out)
+
+
+def _model_info(model) -> dict:
+    return {"name": model.name, "guid": model.guid, "nq": model.nq, "nmus": model.nmus, "nx": model.nx,
+            "dof_names": list(model.dof_names), "muscle_names": list(model.muscle_names),
+            "dof_count_note": model.spec.get("dof_count_note", "")}
+
+
+def _postures_info(model, names) -> dict:
+    spec = model.spec
+    info = {"source": spec.get("postures_source", posture_targets.POSTURES_SOURCE),
+            "targets_deg": {n: {d: float(np.degrees(v)) for d, v in zip(model.dof_names, posture_target(model, n))}
+                            for n in names}}
+    try:
+        misses = posture_targets.thumb_misses_mm(spec["dofs"], spec["fingertips"],
+                                                 spec["source"]["palm_normal_base"], spec.get("postures", {}))
+        info["thumb_target_miss_mm"] = {k: v for k, v in misses.items() if k in names}
+    except (KeyError, ValueError):
+        pass
+    return info
+
+
+def run(out: str | Path, quick: bool = False, model: str = "hand24", postures=None, fmu=None,
+        progress: bool = True, equilibrium_cache=None, sweep_options: dict | None = None) -> dict:
+    """Every experiment of the paper; returns the results dict (as written to results.json).
+
+    postures: names among the model's (default: all, with the equilibrium cache);
+    fmu: the FMU for the test simulation (default: build/HandSim.fmu if current, else
+    one built for the run); equilibrium_cache: a path for the equilibrium cache file,
+    "recompute" to recompute and rewrite the default cache, or False to recompute without it; sweep_options: overrides for the step-size sweep (h_values,
+    t_end, rtol, check_rtol, refine: a reduced run for tests)."""
+    t_start = time.perf_counter()
+    out = Path(out)
+    try:
+        m = load_model(model)
+    except ModelFileError as exc:
+        raise PaperError(str(exc)) from None
+    available = list(m.spec.get("postures", {}))
+    names = available if postures is None else list(postures)
+    unknown = [n for n in names if n not in available]
+    if unknown:
+        raise PaperError(f"unknown posture {', '.join(map(repr, unknown))} for model {m.name}; "
+                         f"it has {', '.join(available) or 'none'}")
+    if not names:
+        raise PaperError(f"model {m.name} has no named postures (regenerate it with python -m handsim.derive)")
+    if fmu is not None and not Path(fmu).is_file():
+        raise PaperError(f"FMU {fmu} does not exist")
+    tmp, created = _prepare_output(out)
+    try:
+        res = _run_all(m, names, quick, fmu, progress, equilibrium_cache if postures is None else False, tmp,
+                       sweep_options or {})
+        res["durations_s"]["total"] = time.perf_counter() - t_start
+        _write_outputs(res, tmp)
+        _swap_into_place(tmp, out)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        _remove_dirs(created)
+        raise
+    return res
+
+
+def _run_all(m, names, quick, fmu, progress, cache, tmp: Path, sweep_options: dict) -> dict:
+    from tqdm import tqdm
+
+    stages = ["test simulation", "step-size sweep", "equilibria and stability", "figures"]
+    bar = tqdm(total=len(stages), desc="paper", disable=not progress)
+    durations = {}
+    res = {"model": _model_info(m), "quick": bool(quick), "paper": published.as_dict(), "durations_s": durations}
+
+    def stage(label):
+        bar.set_postfix_str(label)
+        return time.perf_counter()
+
+    with single_threaded_blas():
+        t0 = stage(stages[0])
+        res["test_simulation"] = experiments.run_test_simulation(m, fmu=fmu)
+        durations["test_simulation"] = time.perf_counter() - t0
+        bar.update(1)
+
+        t0 = stage(stages[1])
+        sw = experiments.step_size_experiment(m, quick=quick, progress=progress, **sweep_options)
+        res["step_size"] = sw
+        res["sweep"] = sw["sweep"]
+        res["max_stable_h"] = sw["max_stable_h"]
+        res["rms_at_max_stable_deg"] = sw["rms_at_max_stable_deg"]
+        durations["step_size_sweep"] = time.perf_counter() - t0
+        bar.update(1)
+
+        t0 = stage(stages[2])
+        # all the model's postures go through the equilibrium cache; a chosen subset does not
+        eq = experiments.equilibrium_experiment(m, postures=None if cache is not False else names, cache=cache,
+                                                progress=progress)
+        res["equilibria"] = eq["equilibria"]
+        res["equilibria_source"] = eq["source"]
+        res["postures"] = _postures_info(m, names)
+        durations["equilibria_and_stability"] = time.perf_counter() - t0
+        bar.update(1)
+
+    t0 = stage(stages[3])
+    res["figures"] = _figures(m, res, tmp)
+    durations["figures"] = time.perf_counter() - t0
+    bar.update(1)
+    bar.close()
+    res["findings"] = findings.all_findings(res)
+    return res
+
+
+def _figures(m, res: dict, tmp: Path) -> dict:
+    figs = {}
+    ts = res["test_simulation"]
+    figures.simulation_figure(m, ts["_t"], ts["_q_deg"], tmp / FIGURES["test_simulation"],
+                              f"Test simulation through the {ts['source'].upper()}, h = {ts['h'] * 1e3:g} ms")
+    figs["test_simulation"] = FIGURES["test_simulation"]
+    figures.sweep_figure(res["step_size"], res["paper"], tmp / FIGURES["step_size"])
+    figs["step_size"] = FIGURES["step_size"]
+    targets = {n: posture_target(m, n) for n in res["equilibria"]}
+    figures.posture_figure(m, targets, tmp / FIGURES["postures"])
+    figs["postures"] = FIGURES["postures"]
+    reached = {n: np.array(res["equilibria"][n]["min"]["x"])[: m.nq] for n in res["equilibria"]}
+    figures.reached_postures_figure(m, targets, reached, tmp / FIGURES["reached"])
+    figs["reached"] = FIGURES["reached"]
+    figures.excitation_figure(m.muscle_names, res["equilibria"], tmp / FIGURES["excitations"])
+    figs["excitations"] = FIGURES["excitations"]
+    figures.eigenvalue_figure(res["equilibria"], tmp / FIGURES["eigenvalues"])
+    figs["eigenvalues"] = FIGURES["eigenvalues"]
+    figures.mre_figure(res["equilibria"], published.MRE, tmp / FIGURES["mre"])
+    figs["mre"] = FIGURES["mre"]
+    return figs
+
+
+def _write_outputs(res: dict, tmp: Path):
+    text = report.write_report(res, res["figures"], res["findings"])
+    (tmp / "report.md").write_text(text)
+    (tmp / "results.json").write_text(json.dumps(jsonable(res), indent=1) + "\n")
