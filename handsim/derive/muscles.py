@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import mujoco
 
+from . import myosim
+
 # The 24 extrinsic muscles of the paper's Table 1, in its order: (paper name, myo-sim name).
 # myo-sim numbers the digits (FDS5 = little ... FDS2 = index); the paper names them
 # L(ittle), R(ing), M(iddle), I(ndex).
@@ -109,10 +111,7 @@ def table2_differences(crossed: dict[str, list[str]]) -> list[str]:
 
 
 def actuator_id(model: mujoco.MjModel, name: str) -> int:
-    aid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, name)
-    if aid < 0:
-        raise KeyError(f"no actuator {name!r} in myo-sim")
-    return aid
+    return myosim.object_id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, name, "actuator")
 
 
 def tendon_of(model: mujoco.MjModel, name: str) -> int:

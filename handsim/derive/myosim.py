@@ -61,18 +61,20 @@ def meshes_dir() -> str:
     return os.path.join(str(myo_sim.MODELS_DIR), "meshes")
 
 
+def object_id(model: mujoco.MjModel, kind: mujoco.mjtObj, name: str, what: str) -> int:
+    """MuJoCo's id of a named object, or a KeyError that names what is missing."""
+    oid = mujoco.mj_name2id(model, kind, name)
+    if oid < 0:
+        raise KeyError(f"no {what} {name!r} in the myo-sim model")
+    return oid
+
+
 def joint_id(model: mujoco.MjModel, name: str) -> int:
-    jid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name)
-    if jid < 0:
-        raise KeyError(f"no joint {name!r} in the myo-sim model")
-    return jid
+    return object_id(model, mujoco.mjtObj.mjOBJ_JOINT, name, "joint")
 
 
 def body_id(model: mujoco.MjModel, name: str) -> int:
-    bid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, name)
-    if bid < 0:
-        raise KeyError(f"no body {name!r} in the myo-sim model")
-    return bid
+    return object_id(model, mujoco.mjtObj.mjOBJ_BODY, name, "body")
 
 
 def body_name(model: mujoco.MjModel, bid: int) -> str:
