@@ -4,24 +4,30 @@ driven by Debian's chromium (headless, software WebGL) through Playwright's Pyth
 Readouts are read back from the page's text ("MRE: 3.21 1/s", "md3_flexion: 12.3°"),
 slider values from the sliders' aria-valuenow. Needs /usr/bin/chromium (Debian's
 package `chromium`). The model is the one under test (conftest: hand24 unless
-HANDSIM_TEST_MODEL says otherwise) with its FMU built for the session.
+HANDSIM_TEST_MODEL says otherwise) with its FMU built for the session; the viewer's FMU
+directory (--fmu-dir) is a temporary one holding the FMUs of hand24 and hand37, for the
+model switch.
 """
 from __future__ import annotations
 
 import os
 import re
+import shutil
 import signal
 import socket
 import subprocess
 import sys
 import threading
 import time
+import zipfile
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 import handsim
+from handsim import fmu_build
+from handsim.model import read_model_file
 
 REPO = Path(__file__).resolve().parent.parent
 CHROMIUM = "/usr/bin/chromium"
@@ -29,6 +35,7 @@ CHROMIUM_ARGS = ["--no-sandbox", "--disable-gpu", "--use-gl=swiftshader", "--ena
                  "--disable-background-networking", "--disable-component-update", "--no-first-run",
                  "--disable-sync", "--disable-dev-shm-usage"]
 NUMBER = r"(-?\d+(?:\.\d+)?(?:e[+-]?\d+)?)"
+SWITCH_MODELS = ("hand24", "hand37")      # the models in the viewer's FMU directory
 
 pytestmark = pytest.mark.slow
 
@@ -56,13 +63,45 @@ def presets(model):
     return compute(model)
 
 
+def _fmu_guid(path: Path) -> str | None:
+    from xml.etree import ElementTree as ET
+
+    try:
+        with zipfile.ZipFile(path) as z:
+            return ET.fromstring(z.read("modelDescription.xml")).get("guid")
+    except (OSError, KeyError, zipfile.BadZipFile, ET.ParseError):
+        return None
+
+
 @pytest.fixture(scope="module")
-def viewer(hand_spec, hand_fmu, presets):
+def fmu_dir(hand_spec, hand_fmu, tmp_path_factory) -> Path:
+    """A directory with the FMUs of hand24 and hand37 under the viewer's names (HandSim.fmu,
+    HandSim37.fmu): the session's FMU for the model under test; for the other, build/'s
+    if it matches its JSON, else one built here."""
+    from handsim import codegen
+    from viewer.models import fmu_name
+
+    out = tmp_path_factory.mktemp("fmu_dir")
+    for name in SWITCH_MODELS:
+        spec, path = read_model_file(name)
+        target = out / fmu_name(spec)
+        built = fmu_build.default_output(spec)
+        if spec["name"] == hand_spec[0]["name"]:
+            shutil.copy(hand_fmu, target)
+        elif _fmu_guid(built) == codegen.model_guid(spec):
+            shutil.copy(built, target)
+        else:
+            fmu_build.build_fmu(path, target)
+    return out
+
+
+@pytest.fixture(scope="module")
+def viewer(hand_spec, hand_fmu, fmu_dir, presets):
     """(URL, log lines) of a running viewer; at the end it must stop cleanly on Ctrl-C."""
     port = free_port()
     env = dict(os.environ, PYTHONUNBUFFERED="1")
     proc = subprocess.Popen([sys.executable, "-m", "viewer", "--port", str(port), "--fmu", str(hand_fmu),
-                             "--model", str(hand_spec[1]), "--verbose"], cwd=REPO, env=env,
+                             "--fmu-dir", str(fmu_dir), "--model", str(hand_spec[1]), "--verbose"], cwd=REPO, env=env,
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     lines: list[str] = []
     found = threading.Event()
@@ -149,6 +188,37 @@ def click_in_group(pg, label: str, button: str):
     pg.locator(f"xpath={_row(label)}//button[normalize-space()='{button}']").click()
 
 
+def _combobox(pg, label: str):
+    return pg.locator(f"xpath={_row(label)}//input[@role='combobox']")
+
+
+def choose(pg, label: str, option: str):
+    """Pick the option of the dropdown `label` whose text is `option` (or starts with
+    `option` and a space: "hand37 (FMU out of date)")."""
+    _combobox(pg, label).click()
+    pg.get_by_role("option").filter(has_text=re.compile(rf"^{re.escape(option)}(\s|$)")).first.click()
+
+
+def dropdown_value(pg, label: str) -> str:
+    return _combobox(pg, label).input_value()
+
+
+def slider_labels(pg) -> list[str]:
+    """The labels of every slider on the page (excitations and fingertip force)."""
+    return pg.evaluate("""() => Array.from(document.querySelectorAll('[role=slider]')).map(s => {
+        for (let row = s.closest('.mantine-Flex-root'); row; row = row.parentElement.closest('.mantine-Flex-root')) {
+            const label = row.querySelector('label');
+            if (label) return label.textContent.trim();
+        }
+        return '';
+    })""")
+
+
+def excitation_sliders(pg) -> list[str]:
+    """The labels of the excitation sliders (every slider but the fingertip force's)."""
+    return [x for x in slider_labels(pg) if not re.fullmatch(r"F[xyz] \(N\)", x)]
+
+
 # --- tests --------------------------------------------------------------------------------
 
 def test_flexor_slider_flexes_the_finger_and_moves_the_eigenvalues(page, viewer, browser, tmp_path):
@@ -211,6 +281,116 @@ def test_posture_preset_sets_the_equilibrium_excitations(page, presets, model):
     assert readout(page, "MRE", text) == pytest.approx(mre, rel=1e-3, abs=1e-3)
 
 
+def test_model_switch_rebuilds_the_sliders_and_steps_the_other_fmu(page, viewer, browser, model, fmu_dir):
+    """Switch to the other model in the page (a second tab follows), drive an intrinsic
+    muscle of hand37 (set while paused at rest, then Play), switch back; a model whose FMU
+    went stale is refused on the status line, with the command that rebuilds it."""
+    other = "hand37" if model.name != "hand37" else "hand24"
+    spec37, _ = read_model_file("hand37")
+    muscles = {model.name: list(model.muscle_names)}
+    muscles[other] = [m["name"] for m in read_model_file(other)[0]["muscles"]]
+    n37 = len(spec37["muscles"])
+    assert n37 == 37 and "RI2" in muscles["hand37"]
+
+    def shows(pg, name):
+        return sorted(excitation_sliders(pg)) == sorted(muscles[name]) and dropdown_value(pg, "Model") == name
+
+    click_in_group(page, "Run", "Pause")          # a still hand renders fast in a second tab
+    second = browser.new_page(viewport={"width": 640, "height": 480})
+    try:
+        second.goto(viewer[0])
+        second.wait_for_selector("canvas", state="attached", timeout=30_000)
+        wait_for(lambda: shows(second, model.name), 20, f"the {model.name} sliders in a second tab")
+        choose(page, "Model", other)
+        wait_for(lambda: shows(page, other), 20, f"the {other} sliders")
+        wait_for(lambda: shows(second, other), 10, f"the second tab to show {other}")
+    finally:
+        second.close()
+    wait_for(lambda: "Status: paused" in page_text(page), 5, "the new model to start paused")
+    text = page_text(page)
+    assert f"{other} at rest at its start posture; press Play" in text
+    assert readout(page, "Simulated time", text) == 0.0
+    other_fmu = fmu_build.default_output(read_model_file(other)[0]).name
+    assert f"{other}: {model.nq} DoF, {len(muscles[other])} muscles, stepped by {other_fmu}" in text
+    assert ("Intrinsic" in text) == (other == "hand37")
+    assert re.search(rf"switched to {other} \(\S*{re.escape(other_fmu)}, paused at rest, scene kept\)",
+                     "\n".join(viewer[1]))            # the same bones: the scene is not rebuilt
+
+    if other == "hand37":     # an intrinsic muscle moves the joints: RI3 flexes the middle finger's MCP
+        before = readout(page, "mcp3_flexion", text)
+        set_slider(page, "RI3", 1.0)
+        click_in_group(page, "Run", "Play")
+        wait_for(lambda: readout(page, "mcp3_flexion") - before > 30.0, 15, "RI3 to flex the MCP joint")
+        assert slider_value(page, "RI3") == pytest.approx(1.0)
+        assert readout(page, "Simulated time") > 0.0
+
+    choose(page, "Model", model.name)
+    wait_for(lambda: shows(page, model.name), 20, f"the {model.name} sliders again")
+    assert ("RI2" in excitation_sliders(page)) == (model.name == "hand37")
+    wait_for(lambda: "Presets: ready" in page_text(page), 30, "the first model's presets, kept")
+
+    # the other model's FMU goes stale (another model's FMU in its place): refused, with the command
+    target = fmu_dir / fmu_build.default_output(read_model_file(other)[0]).name
+    keep = target.with_suffix(".kept")
+    target.rename(keep)
+    try:
+        stale = next(f for f in fmu_dir.glob("HandSim*.fmu") if f != target)
+        shutil.copy(stale, target)
+        wait_for(lambda: f"{other} is unavailable" in page_text(page), 10, f"{other} to be listed as unavailable")
+        choose(page, "Model", other)
+        pattern = (rf"Cannot switch to {other}: \S*{target.name} does not match {other} \(it was built from "
+                   rf"{model.name}\): run `?python build_fmu\.py --model {other} --output \S*{target.name}")
+        wait_for(lambda: re.search(pattern, page_text(page)), 10, "the refusal on the status line")
+        assert dropdown_value(page, "Model") == model.name
+        assert sorted(excitation_sliders(page)) == sorted(muscles[model.name])
+    finally:
+        keep.replace(target)
+    wait_for(lambda: f"{other} is unavailable" not in page_text(page), 10, f"{other} to be available again")
+    click_in_group(page, "Run", "Play")
+    wait_for(lambda: "Status: running" in page_text(page), 5, "the simulation to run again")
+
+
+def test_catalog_finds_the_models_and_checks_their_fmus(tmp_path, hand_spec, hand_fmu):
+    from handsim._paths import BUILD_DIR, DATA_DIR
+    from viewer.models import Catalog, fmu_name, how_to_build
+    from viewer.scene import skeleton_key
+
+    spec, path = hand_spec
+    name = spec["name"]
+    shutil.copy(hand_fmu, tmp_path / fmu_name(spec))
+    fake = "hand37" if name != "hand37" else "hand24"          # an FMU that claims the name, stale
+    with zipfile.ZipFile(tmp_path / fmu_name(read_model_file(fake)[0]), "w") as z:
+        z.writestr("modelDescription.xml", f'<fmiModelDescription modelName="{fake}" guid="{{0}}"/>')
+    (tmp_path / "data").mkdir()
+    for n in SWITCH_MODELS:
+        shutil.copy(read_model_file(n)[1], tmp_path / "data" / f"{n}.json")
+    (tmp_path / "data" / "notes.json").write_text("[]")         # not a model: not listed
+    cat = Catalog(tmp_path, data_dir=tmp_path / "data")
+    assert list(cat.entries) == ["hand24", "hand37"]
+    assert cat.entries[name].available and cat.entries[name].label() == name
+    e = cat.entries[fake]
+    assert not e.available and e.label() == f"{fake} (FMU out of date)"
+    assert re.fullmatch(rf"\S*{fmu_name(e.spec)} does not match {fake} \(it was built from an older or changed "
+                        rf"{fake}\.json\): run `python build_fmu\.py --model \S*{fake}\.json --output \S*`", e.problem)
+    (tmp_path / fmu_name(e.spec)).unlink()
+    e = cat.get(fake)                                           # checked again: the file went
+    assert e.label() == f"{fake} (FMU missing)" and " not found: run `python build_fmu.py" in e.problem
+    assert cat.get(fake, rescan=False).label(current=True) == fake
+    # --fmu overrides the start model's FMU only; build/'s FMUs are built by `make fmu`
+    cat = Catalog(tmp_path, start_spec_path=path, start_fmu=hand_fmu)
+    assert cat.entries[name].fmu_path == hand_fmu and cat.entries[fake].fmu_path.parent == tmp_path
+    for n in SWITCH_MODELS:
+        s, p = read_model_file(n)
+        assert how_to_build(s, p, BUILD_DIR / fmu_name(s)) == "make fmu"
+        other_dir = how_to_build(s, DATA_DIR / f"{n}.json", tmp_path / "x.fmu")
+        assert other_dir.startswith(f"python build_fmu.py --model {n} --output ")
+    # the models share their bones: a switch between them keeps the scene
+    assert len({skeleton_key(read_model_file(n)[0]) for n in SWITCH_MODELS}) == 1
+    moved = read_model_file("hand24")[0]
+    moved = dict(moved, dofs=[dict(d, pos=[0.01, 0.02, 0.03]) if i == 3 else d for i, d in enumerate(moved["dofs"])])
+    assert skeleton_key(moved) != skeleton_key(read_model_file("hand24")[0])
+
+
 def test_start_errors_are_one_line_with_exit_code_2(tmp_path, hand_spec, hand_fmu):
     bad = tmp_path / "broken.fmu"
     bad.write_bytes(b"not a zip")
@@ -225,6 +405,8 @@ def test_start_errors_are_one_line_with_exit_code_2(tmp_path, hand_spec, hand_fm
         "busy port": ([*fmu, "--port", str(port)], rf"port {port} is in use: pass --port"),
         "no presets": ([*fmu, *free, "--equilibria", str(tmp_path / "no.json")],
                        r"no\.json not found: write it with `python -m viewer\.equilibria --out "),
+        "no FMU directory": ([*fmu, *free, "--fmu-dir", str(tmp_path / "nodir")],
+                             r"nodir is not a directory: pass --fmu-dir"),
     }
     try:
         procs = {k: subprocess.Popen([sys.executable, "-m", "viewer", "--model", str(hand_spec[1]), *a], cwd=REPO,

@@ -3,7 +3,8 @@ HandSim FMU in real time and draws the hand's bones posed by the model's own for
 kinematics, with excitation sliders, posture presets and live stability readouts.
 
 Modules: ``__main__`` (command line and start-up checks), ``app`` (wiring, frame loop),
-``fmu`` (the FMU through fmpy), ``simulation`` (stepping thread, pacing), ``scene``
-(meshes, posing), ``controls`` (GUI), ``readouts`` (stability thread), ``equilibria``
-(posture presets), ``names`` (muscle groups, digits).
+``models`` (the models to switch between, their FMUs' state), ``fmu`` (the FMU through
+fmpy), ``simulation`` (stepping thread, pacing), ``scene`` (meshes, posing), ``controls``
+(GUI), ``readouts`` (stability thread), ``equilibria`` (posture presets), ``names``
+(muscle groups, digits).
 """

@@ -1,11 +1,16 @@
 """python -m viewer: the hand in the browser, simulated live through the FMU.
 
-    python -m viewer [--host 127.0.0.1] [--port 8080] [--fmu build/HandSim.fmu] [--model hand24]
-                     [--equilibria FILE] [--mesh-cell MM] [--verbose]
+    python -m viewer [--host 127.0.0.1] [--port 8080] [--model hand24] [--fmu build/HandSim.fmu]
+                     [--fmu-dir build] [--equilibria FILE] [--mesh-cell MM] [--verbose]
 
 Prints the URL and serves until Ctrl-C. Problems found before serving (a missing or
 invalid FMU, an FMU of another model, a busy port, a bad model or preset file) end it
 with a one-line message that says what to do, and exit code 2.
+
+The Model dropdown switches to any model of handsim/data/ whose FMU is in the FMU
+directory (--fmu-dir, default build/: HandSim.fmu for hand24, HandSim<N>.fmu for N
+muscles) and matches its JSON; the others are listed as unavailable, with the command
+that builds their FMU. --fmu overrides the FMU of the start model only.
 """
 from __future__ import annotations
 
@@ -25,10 +30,9 @@ class StartError(Exception):
 
 def _shown(path: Path) -> str:
     """A path as the user would type it: relative to the working directory when inside it."""
-    try:
-        return str(Path(path).resolve().relative_to(Path.cwd().resolve()))
-    except ValueError:
-        return str(path)
+    from .models import shown_path
+
+    return shown_path(path)
 
 
 def check_port(host: str, port: int) -> None:
@@ -59,14 +63,18 @@ def parse_args(argv=None):
                                              "stepped through the HandSim FMU.")
     ap.add_argument("--host", default="127.0.0.1", help="address to serve on (default: 127.0.0.1)")
     ap.add_argument("--port", type=int, default=8080, help="port to serve on (default: 8080)")
-    ap.add_argument("--fmu", type=Path, default=None,
-                    help="the FMU to step (default: build/HandSim.fmu for hand24, build/HandSim<N>.fmu for a "
-                         "model with N muscles)")
     ap.add_argument("--model", default="hand24",
-                    help="model name (handsim/data/<name>.json) or path; it must be the FMU's model (default: hand24)")
+                    help="the model to start with: a name (handsim/data/<name>.json) or a path; it must be the "
+                         "FMU's model (default: hand24)")
+    ap.add_argument("--fmu", type=Path, default=None,
+                    help="the FMU of the start model (default: HandSim.fmu for hand24, HandSim<N>.fmu for a "
+                         "model with N muscles, in the FMU directory)")
+    ap.add_argument("--fmu-dir", type=Path, default=None, metavar="DIR",
+                    help="where the models' FMUs are, named HandSim.fmu (hand24) and HandSim<N>.fmu (N muscles), "
+                         "for the Model dropdown and the start model (default: build/)")
     ap.add_argument("--equilibria", type=Path, default=None,
-                    help="posture presets from this file (written by `python -m viewer.equilibria --out FILE`) "
-                         "instead of computing them")
+                    help="posture presets of the start model from this file (written by `python -m "
+                         "viewer.equilibria --out FILE`) instead of computing them")
     ap.add_argument("--mesh-cell", type=float, default=1.0, metavar="MM",
                     help="simplify the bone meshes by merging vertices closer than MM millimetres "
                          "(default: 1.0; 0 keeps the full meshes)")
@@ -76,23 +84,23 @@ def parse_args(argv=None):
 
 
 def prepare(args):
-    """Everything that can fail before serving: (model, FMU driver, preset table, options)."""
-    from handsim import fmu_build
+    """Everything that can fail before serving: (model, FMU driver, preset table, options,
+    model catalog)."""
     from handsim.model import ModelFileError, read_model_file
 
     from .app import Options
     from .fmu import FmuOpenError, check_fmu_file
+    from .models import Catalog, fmu_name, how_to_build
 
     try:
         spec, model_path = read_model_file(args.model)
     except ModelFileError as exc:
         raise StartError(f"{exc}: pass --model") from None
-    default_fmu = fmu_build.default_output(spec)
-    fmu_path = args.fmu if args.fmu is not None else default_fmu
-    if Path(fmu_path).resolve() == Path(default_fmu).resolve():
-        how = "make fmu" if spec["name"] == fmu_build.DEFAULT_MODEL else f"python build_fmu.py --model {args.model}"
-    else:
-        how = f"python build_fmu.py --model {args.model} --output {_shown(fmu_path)}"
+    if args.fmu_dir is not None and not args.fmu_dir.is_dir():
+        raise StartError(f"{args.fmu_dir} is not a directory: pass --fmu-dir (where the HandSim*.fmu files are)")
+    catalog = Catalog(args.fmu_dir, start_spec_path=model_path, start_fmu=args.fmu)
+    fmu_path = args.fmu if args.fmu is not None else catalog.fmu_dir / fmu_name(spec)
+    how = how_to_build(spec, model_path, fmu_path)
     try:
         check_fmu_file(Path(fmu_path), how, _shown(fmu_path))
     except FmuOpenError as exc:
@@ -119,18 +127,18 @@ def prepare(args):
     except FmuOpenError as exc:
         raise StartError(str(exc).replace(str(fmu_path), _shown(fmu_path))) from None
     opts = Options(host=args.host, port=args.port, fmu=Path(_shown(fmu_path)), model=args.model,
-                   mesh_cell=max(args.mesh_cell, 0.0) / 1000.0, verbose=args.verbose)
-    return model, fmu, table, opts
+                   mesh_cell=max(args.mesh_cell, 0.0) / 1000.0, verbose=args.verbose, fmu_dir=args.fmu_dir)
+    return model, fmu, table, opts, catalog
 
 
 def main(argv=None) -> int:
     args = parse_args(argv)
     try:
-        model, fmu, table, opts = prepare(args)
+        model, fmu, table, opts, catalog = prepare(args)
         from .app import App
 
         try:
-            app = App(opts, model, fmu, table)
+            app = App(opts, model, fmu, table, catalog)
         except OSError as exc:
             raise StartError(str(exc) if "pass --port" in str(exc) else
                              f"cannot serve on {args.host}:{args.port} ({exc}): pass --host/--port") from None

@@ -1,21 +1,30 @@
 """The viewer application: wires the FMU, the simulation thread, the scene, the GUI,
-the stability thread and the presets together, and runs the frame loop.
+the stability thread and the presets together, runs the frame loop, and switches models.
 
 Threads: viser's server; the simulation (FMU stepping, paced); the stability readouts;
 the presets (waiting for their helper process); and the caller's thread, which runs
 the frame loop: ~30 scene updates per second and GUI readouts 4 times per second.
+
+A model switch (the Model dropdown) is asked for from viser's thread and done by the
+frame loop: it opens the new model's FMU, stops the stability and simulation threads
+(the simulation frees the old FMU instance), rebuilds the scene only if the skeleton
+differs, rebuilds the model's part of the panel, and starts the new simulation paused
+at rest. Presets are kept per model (a model's equilibria are computed once). A model
+whose FMU is missing or stale is not switched to: the status line says what to run.
 """
 from __future__ import annotations
 
 import sys
+import threading
 import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from .simulation import COMM_STEP
+from .simulation import COMM_STEP, SPEEDS
 
 FRAME_RATE = 30.0      # scene updates per second (at most: unchanged frames are not sent)
 GUI_PERIOD = 0.25      # s between GUI readout refreshes
+SCAN_PERIOD = 2.0      # s between checks of the models' FMU files (for the Model dropdown)
 
 
 @dataclass
@@ -26,16 +35,20 @@ class Options:
     model: str = "hand24"
     mesh_cell: float = 0.001        # m; 0: full-resolution meshes
     verbose: bool = False
+    fmu_dir: Path | None = None     # where the other models' FMUs are (default: build/)
 
 
 class App:
-    def __init__(self, opts: Options, model, fmu, preset_table=None):
+    def __init__(self, opts: Options, model, fmu, preset_table=None, catalog=None):
+        """`catalog` (viewer.models.Catalog) lists the models to switch to; by default
+        the models of handsim/data/ with their FMUs in opts.fmu_dir."""
         import viser
 
         import handsim
 
         from .controls import Controls
         from .equilibria import Presets
+        from .models import Catalog
         from .readouts import StabilityThread
         from .scene import HandScene
         from .simulation import Simulation
@@ -43,16 +56,24 @@ class App:
         self.opts = opts
         self.model = model
         self.sim = Simulation(fmu)
-        self.server = viser.ViserServer(host=opts.host, port=opts.port, label=f"handsim {model.name}", verbose=False)
+        self.server = viser.ViserServer(host=opts.host, port=opts.port, label="handsim", verbose=False)
         if self.server.get_port() != opts.port:      # viser moves on to the next free port: we do not
             self.server.stop()
             self.sim.fmu.close()
             raise OSError(f"port {opts.port} is in use: pass --port")
+        self.catalog = catalog if catalog is not None else Catalog(
+            opts.fmu_dir, start_spec_path=model.path, start_fmu=Path(opts.fmu))
         self.presets = Presets(model, table=preset_table)
+        self._presets = {model.name: self.presets}
         self.scene = HandScene(self.server, handsim.Model(model.spec, model.path), opts.mesh_cell)
-        self.controls = Controls(self.server, model, self.sim, self.presets, Path(opts.fmu).name)
+        self._switch_lock = threading.Lock()
+        self._switch_to: str | None = None
+        self.controls = Controls(self.server, model, self.sim, self.presets, Path(opts.fmu).name,
+                                 models=self._choices(), on_model=self.request_switch)
+        self.controls.set_models(self._choices(), self._unavailable_note())
         self.stability = StabilityThread(handsim.Model(model.spec, model.path), self.sim,
-                                         on_readout=self.controls.show_stability, on_plot=self.controls.show_plot)
+                                         on_readout=self.controls.panel.show_stability,
+                                         on_plot=self.controls.panel.show_plot)
         self.frames = 0
 
     @property
@@ -63,6 +84,104 @@ class App:
             shown = f"[{shown}]"
         return f"http://{shown}:{self.server.get_port()}"
 
+    # --- the models ------------------------------------------------------------------
+    def _choices(self):
+        """[(dropdown label, model name)]: every model the catalog knows, the running one
+        among them."""
+        out = [(e.label(current=name == self.model.name), name) for name, e in self.catalog.entries.items()]
+        if self.model.name not in self.catalog.entries:
+            out.insert(0, (self.model.name, self.model.name))
+        return out
+
+    def _unavailable_note(self) -> str:
+        bad = [e for name, e in self.catalog.entries.items() if name != self.model.name and not e.available]
+        return "  \n".join(f"*{e.name} is unavailable: {e.problem}*" for e in bad)
+
+    def _refresh_models(self):
+        self.catalog.scan()
+        self.controls.set_models(self._choices(), self._unavailable_note(), select=self._switch_to is None)
+
+    def request_switch(self, name: str):
+        """Ask for a switch to model `name` (any thread; the frame loop does it)."""
+        with self._switch_lock:
+            self._switch_to = name
+        self.controls.model_message(f"Switching to {name} ...")
+
+    def _pending_switch(self) -> str | None:
+        with self._switch_lock:
+            name, self._switch_to = self._switch_to, None
+        return name
+
+    def switch(self, name: str) -> bool:
+        """Switch to model `name` (from the frame loop's thread). False, with the reason on
+        the status line, if the model or its FMU cannot be used; the old one then goes on."""
+        import handsim
+
+        from .equilibria import Presets
+        from .fmu import FmuDriver, FmuOpenError, _one_line
+        from .models import shown_path
+        from .readouts import StabilityThread
+        from .scene import HandScene
+        from .simulation import Simulation
+
+        def refuse(why: str) -> bool:
+            self.controls.model_message(f"Cannot switch to {name}: {why}")
+            self._refresh_models()
+            print(f"handsim viewer: cannot switch to {name}: {why}", file=sys.stderr, flush=True)
+            return False
+
+        if name == self.model.name:
+            self.controls.model_message("")
+            self._refresh_models()
+            return True
+        t0 = time.perf_counter()
+        entry = self.catalog.get(name)                  # checked now: files may have changed
+        if entry is None:
+            return refuse(f"no model file {name}.json in {shown_path(self.catalog.data_dir)}")
+        if not entry.available:
+            return refuse(entry.problem)
+        try:
+            model = handsim.Model(entry.spec, entry.spec_path)
+        except Exception as exc:  # noqa: BLE001 - e.g. no C compiler for the core
+            return refuse(f"the model cannot be loaded ({_one_line(exc)})")
+        fmu_shown = shown_path(entry.fmu_path)
+        try:
+            fmu = FmuDriver(entry.fmu_path, model, entry.how)
+        except FmuOpenError as exc:
+            return refuse(str(exc).replace(str(entry.fmu_path), fmu_shown))
+        try:
+            sim = Simulation(fmu, playing=False, note=f"{name} at rest at its start posture; press Play")
+        except Exception as exc:  # noqa: BLE001 - the FMU refused to start: keep the old model
+            fmu.close()
+            return refuse(f"{fmu_shown} did not start ({_one_line(exc)}): rebuild it with `{entry.how}`")
+        sim.set_speed(SPEEDS.get(self.controls.speed.value, 1.0))
+
+        # the old model goes: its threads end, its FMU instance is freed
+        self.stability.stop()
+        self.sim.stop()
+        presets = self._presets.get(name)
+        if presets is None:
+            presets = self._presets[name] = Presets(model)
+            presets.start()
+        scene = "scene kept"                            # the same bones and joints: nothing to redraw
+        if not self.scene.fits(model.spec):
+            self.scene.remove()
+            self.scene = HandScene(self.server, handsim.Model(model.spec, model.path), self.opts.mesh_cell)
+            scene = "scene rebuilt"
+        self.model, self.sim, self.presets = model, sim, presets
+        self.controls.set_model(model, sim, presets, entry.fmu_path.name)
+        self.controls.model_message("")
+        self.stability = StabilityThread(handsim.Model(model.spec, model.path), sim,
+                                         on_readout=self.controls.panel.show_stability,
+                                         on_plot=self.controls.panel.show_plot)
+        sim.start()
+        self.stability.start()
+        self._refresh_models()
+        print(f"handsim viewer: switched to {name} ({fmu_shown}, paused at rest, {scene}) in "
+              f"{time.perf_counter() - t0:.2f} s", flush=True)
+        return True
+
+    # --- the frame loop ----------------------------------------------------------------
     def run(self):
         """Until Ctrl-C (KeyboardInterrupt) or SIGTERM (turned into one by the caller)."""
         self.sim.start()
@@ -72,10 +191,20 @@ class App:
               "Ctrl-C to stop)", flush=True)
         period = 1.0 / FRAME_RATE
         next_frame = time.perf_counter()
-        next_gui = next_log = last_log = next_frame
+        next_gui = next_log = last_log = next_scan = next_frame
         frames_log, stab_log = 0, 0
         try:
             while True:
+                name = self._pending_switch()
+                if name is not None:
+                    try:
+                        self.switch(name)
+                    except Exception as exc:  # noqa: BLE001 - never end the viewer over a switch
+                        from .fmu import _one_line
+
+                        self.controls.model_message(f"Switching to {name} failed: {_one_line(exc)}")
+                        print(f"handsim viewer: switching to {name} failed: {exc!r}", file=sys.stderr, flush=True)
+                    stab_log, next_frame = self.stability.count, time.perf_counter()
                 snap = self.sim.snapshot()
                 tip, force = self.controls.tip_force()
                 if self.scene.update(snap.q, tip, force):     # only frames that changed are sent
@@ -85,6 +214,9 @@ class App:
                 if now >= next_gui:
                     self.controls.refresh(snap)
                     next_gui = now + GUI_PERIOD
+                if now >= next_scan:
+                    self._refresh_models()
+                    next_scan = now + SCAN_PERIOD
                 if self.opts.verbose and now >= next_log:
                     dt = now - last_log
                     if dt > 0 and next_log > last_log:
@@ -108,7 +240,8 @@ class App:
 
     def close(self):
         print("handsim viewer: stopping", file=sys.stderr, flush=True)
-        self.presets.stop()
+        for presets in self._presets.values():
+            presets.stop()
         self.stability.stop()
         self.sim.stop()
         try:

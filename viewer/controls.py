@@ -1,11 +1,15 @@
-"""The GUI panel: simulation buttons, speed, readouts, posture presets, excitation
-sliders (grouped by the muscles' names), fingertip force, activations.
+"""The GUI panel: the model switch, simulation buttons, speed, readouts, posture
+presets, excitation sliders (grouped by the muscles' names), fingertip force, activations.
 
 Every element is server-wide (viser's server.gui), so every open tab shows and drives
-the same simulation. Callbacks only call the simulation's thread-safe setters; the
-periodic refresh() (from the app's loop) and show_stability()/show_plot() (from the
-stability thread) write the readouts. Readouts are "Label: value unit" lines, stable
-enough to be read back from the page.
+the same simulation, and sees a model switch. :class:`Controls` holds what outlives a
+switch (the header, the model dropdown, the Simulation folder); :class:`ModelPanel`
+holds what belongs to one model (readouts, presets, excitation sliders, fingertip force,
+activations) and is rebuilt when the model changes. Callbacks only call the
+simulation's thread-safe setters (or ask the app for a switch); the periodic refresh()
+(from the app's loop) and show_stability()/show_plot() (from the stability thread) write
+the readouts. Readouts are "Label: value unit" lines, stable enough to be read back from
+the page.
 """
 from __future__ import annotations
 
@@ -34,16 +38,30 @@ def _fmt(v: float, unit: str, digits: int = 3) -> str:
 
 
 class Controls:
-    def __init__(self, server, model, sim, presets, fmu_name: str):
+    """The persistent part of the panel, and the ModelPanel of the running model.
+
+    `models` is [(label, name)] for the model dropdown (None: no dropdown); choosing a
+    model calls on_model(name) (from viser's thread: the app switches in its own loop)."""
+
+    def __init__(self, server, model, sim, presets, fmu_name: str, models=None, on_model=None):
         self.server, self.model, self.sim, self.presets = server, model, sim, presets
-        self._last_u_rev = -1
-        self._last_act = None
-        self._preset_message = ""
+        self._on_model = on_model
+        self._model_message = ""
+        self._labels: dict[str, str] = {}         # dropdown label -> model name
         gui = server.gui
         gui.configure_theme(control_width="large", show_logo=False, dark_mode=False)
-        gui.set_panel_label(f"handsim: {model.name}")
-        gui.add_markdown(f"**{model.name}**: {model.nq} DoF, {model.nmus} muscles, stepped by `{fmu_name}` "
-                         "through FMI 2.0 co-simulation. Base frame: z up along the forearm, x anterior.")
+        self.header = gui.add_markdown("")
+        self.model_select = None
+        self.model_note = None
+        if models:
+            labels = tuple(label for label, _ in models)
+            self._labels = {label: name for label, name in models}
+            current = next((label for label, name in models if name == model.name), labels[0])
+            self.model_select = gui.add_dropdown("Model", labels, initial_value=current,
+                                                 hint="switch the simulation to another model (and its FMU); "
+                                                      "it starts paused at rest")
+            self.model_note = gui.add_markdown("")
+            self.model_select.on_update(self._on_model_select)
 
         # --- simulation -------------------------------------------------------------
         with gui.add_folder("Simulation"):
@@ -57,19 +75,131 @@ class Controls:
             self.status = gui.add_markdown("Status: starting")
             self.timing = gui.add_markdown("Simulated time: 0.00 s")
 
+        self.run.on_click(self._on_run)
+        self.excite.on_click(self._on_excite)
+        self.speed.on_update(lambda e: self.sim.set_speed(SPEEDS[e.target.value]))
+        self.panel = None
+        self.set_model(model, sim, presets, fmu_name)
+
+    # --- the model ---------------------------------------------------------------------
+    def set_model(self, model, sim, presets, fmu_name: str):
+        """Show `model` (stepped by `sim`): header, and a new ModelPanel in place of the
+        old one. Call from the app's loop (not concurrently with refresh())."""
+        old = self.panel
+        if old is not None:
+            old.remove()
+        self.model, self.sim, self.presets = model, sim, presets
+        gui = self.server.gui
+        gui.set_panel_label(f"handsim: {model.name}")
+        self.header.content = (f"**{model.name}**: {model.nq} DoF, {model.nmus} muscles, stepped by `{fmu_name}` "
+                               "through FMI 2.0 co-simulation. Base frame: z up along the forearm, x anterior.")
+        self.panel = ModelPanel(gui, model, sim, presets, digit=None if old is None else old.digit_value())
+
+    def set_models(self, models, note: str = "", select: bool = True):
+        """New dropdown choices [(label, name)] and the note under the dropdown; select:
+        show the running model as chosen (not while a switch is pending)."""
+        if self.model_select is None:
+            return
+        labels = tuple(label for label, _ in models)
+        current = next((label for label, name in models if name == self.model.name), None)
+        self._labels.update({label: name for label, name in models})
+        if tuple(self.model_select.options) != labels:
+            self.model_select.options = labels
+        if select and current is not None and self.model_select.value != current:
+            self.model_select.value = current
+        if self.model_note.content != note:
+            self.model_note.content = note
+
+    def model_message(self, text: str):
+        """A message about the model switch, shown on the status line until the next one."""
+        self._model_message = text
+
+    def _on_model_select(self, event):
+        if event.client is None:            # set by the app (a switch done or refused)
+            return
+        name = self._labels.get(event.target.value)
+        if name is None or self._on_model is None:
+            return
+        self._on_model(name)
+
+    # --- callbacks -------------------------------------------------------------------
+    def _on_run(self, event):
+        what = event.target.value
+        self._model_message = ""
+        if what == "Reset":
+            self.sim.reset()
+        else:
+            self.sim.play(what == "Play")
+
+    def _on_excite(self, event):
+        if event.target.value == "Paper test":
+            self.sim.paper_test()
+        else:
+            self.sim.set_excitations(np.zeros(self.sim.nmus))
+
+    def tip_force(self):
+        """(fingertip name, force (3,)) in effect, for the scene."""
+        return self.panel.tip_force()
+
+    def show_stability(self, r):
+        self.panel.show_stability(r)
+
+    def show_plot(self, image):
+        self.panel.show_plot(image)
+
+    # --- periodic updates ----------------------------------------------------------
+    def refresh(self, snap):
+        """Status and time, then the model's readouts (see ModelPanel.refresh)."""
+        if snap.error:
+            status = (f"Status: FMU error, paused at the last good state (t = {snap.t:.3f} s). "
+                      f"Press Play to retry from there or Reset to start over. FMU message: {snap.error}")
+        elif snap.paper_test is not None:
+            status = f"Status: paper test running, {snap.paper_test:.2f} s of 4 s"
+        else:
+            status = "Status: running" if snap.playing else "Status: paused"
+            if snap.note:
+                status += f" ({snap.note})"
+        if self._model_message:
+            status += f". {self._model_message}"
+        _set(self.status, status)
+        _set(self.timing, _lines(f"Simulated time: {snap.t:.2f} s",
+                                 f"Real-time factor: {snap.rtf:.2f}",
+                                 f"doStep: {snap.step_ms:.2f} ms wall time per "
+                                 f"{1000 * COMM_STEP:.0f} ms simulated"))
+        self.panel.refresh(snap)
+
+
+class ModelPanel:
+    """The folders of one model: stability and joint-angle readouts, posture presets,
+    excitation sliders, fingertip force, activations. remove() takes them all away."""
+
+    def __init__(self, gui, model, sim, presets, digit: str | None = None):
+        self.model, self.sim, self.presets = model, sim, presets
+        self.removed = False
+        self._last_u_rev = -1
+        self._last_act = None
+        self._preset_message = ""
+        self.folders = []
+
+        def folder(label, **kw):
+            f = gui.add_folder(label, **kw)
+            self.folders.append(f)
+            return f
+
         # --- readouts ---------------------------------------------------------------
-        with gui.add_folder("Stability"):
+        with folder("Stability"):
             self.stability = gui.add_markdown("MRE: (computing)")
             self.eig_image = gui.add_image(np.full((270, 340, 3), 255, np.uint8), format="png")
             gui.add_markdown(f"*{LOCAL_NOTE}*")
         self.digits = digit_dofs(model.dof_names)
-        with gui.add_folder("Joint angles"):
+        with folder("Joint angles"):
             names = tuple(self.digits)
-            self.digit = gui.add_dropdown("Digit", names, initial_value="middle" if "middle" in names else names[0])
+            initial = digit if digit in names else ("middle" if "middle" in names else names[0])
+            self.digit = gui.add_dropdown("Digit", names, initial_value=initial)
             self.angles = gui.add_markdown("")
 
         # --- presets ----------------------------------------------------------------
-        with gui.add_folder("Posture presets"):
+        with folder("Posture presets"):
             self.preset_status = gui.add_markdown("")
             self.preset_groups = {}
             if presets.postures:
@@ -84,7 +214,7 @@ class Controls:
         # --- excitations ------------------------------------------------------------
         index = {n: i for i, n in enumerate(model.muscle_names)}
         order = [None] * model.nmus
-        with gui.add_folder("Excitations"):
+        with folder("Excitations"):
             for group, muscles in muscle_groups(model.muscle_names).items():
                 with gui.add_folder(group.capitalize(), expand_by_default=True):
                     for name in muscles:
@@ -96,7 +226,7 @@ class Controls:
 
         # --- fingertip force --------------------------------------------------------
         tips = tuple(sim.fmu.tips)
-        with gui.add_folder("Fingertip force", expand_by_default=False):
+        with folder("Fingertip force", expand_by_default=False):
             if tips:
                 self.tip = gui.add_dropdown("Fingertip", tips, initial_value="index" if "index" in tips else tips[0])
                 self.tip_xyz = [gui.add_slider(f"F{a} (N)", min=-TIP_RANGE, max=TIP_RANGE, step=0.1, initial_value=0.0)
@@ -111,24 +241,37 @@ class Controls:
                 self.tip, self.tip_xyz = None, []
                 gui.add_markdown("This FMU has no fingertip-force inputs.")
 
-        with gui.add_folder("Activations", expand_by_default=False):
+        with folder("Activations", expand_by_default=False):
             self.activations = gui.add_markdown("")
             gui.add_markdown(f"*{PATHS_NOTE}*")
+        self._tip_state = (None, None) if self.tip is None else (self.tip.value, np.zeros(3))
 
-        self.run.on_click(self._on_run)
-        self.excite.on_click(self._on_excite)
-        self.speed.on_update(lambda e: sim.set_speed(SPEEDS[e.target.value]))
+    def remove(self):
+        """Take the folders (and everything in them) off the page; the callbacks of this
+        panel do nothing from now on."""
+        self.removed = True
+        for f in self.folders:
+            try:
+                f.remove()
+            except Exception:  # noqa: BLE001 - already gone
+                pass
+        self.folders = []
+
+    def digit_value(self) -> str:
+        return self.digit.value
 
     # --- callbacks -------------------------------------------------------------------
     def _slider_handler(self, i: int):
         def handler(event):
-            if event.client is None:        # set by refresh() to follow the simulation
+            if event.client is None or self.removed:    # set by refresh() to follow the simulation
                 return
             self.sim.set_excitation(i, event.target.value)
         return handler
 
     def _preset_handler(self, effort: str):
         def handler(event):
+            if self.removed:
+                return
             posture = event.target.value
             eq = self.presets.get(posture, effort)
             if eq is None:
@@ -139,65 +282,40 @@ class Controls:
             self.sim.start_at(eq["x"], eq["u"], f"posture {posture}, {effort} effort")
         return handler
 
-    def _on_run(self, event):
-        what = event.target.value
-        if what == "Reset":
-            self.sim.reset()
-        else:
-            self.sim.play(what == "Play")
-
-    def _on_excite(self, event):
-        if event.target.value == "Paper test":
-            self.sim.paper_test()
-        else:
-            self.sim.set_excitations(np.zeros(self.model.nmus))
-
     def _apply_tip(self):
-        if self.tip is None:
+        if self.tip is None or self.removed:
             return
-        k = self.sim.fmu.tips.index(self.tip.value)
-        self.sim.set_tip_force(k, [h.value for h in self.tip_xyz])
+        name, force = self.tip.value, np.array([h.value for h in self.tip_xyz])
+        self._tip_state = (name, force)
+        self.sim.set_tip_force(self.sim.fmu.tips.index(name), force)
 
     def _zero_tip(self):
+        if self.removed:
+            return
         for h in self.tip_xyz:
             h.value = 0.0
         self._apply_tip()
 
     def tip_force(self):
         """(fingertip name, force (3,)) in effect, for the scene."""
-        if self.tip is None:
-            return None, None
-        return self.tip.value, np.array([h.value for h in self.tip_xyz])
+        return self._tip_state
 
     # --- periodic updates ----------------------------------------------------------
     def refresh(self, snap):
-        """Time, status, angles, activations, presets; sliders follow the simulation when
-        it set the excitations itself (paper test, preset, all to zero)."""
-        if snap.error:
-            status = (f"Status: FMU error, paused at the last good state (t = {snap.t:.3f} s). "
-                      f"Press Play to retry from there or Reset to start over. FMU message: {snap.error}")
-        elif snap.paper_test is not None:
-            status = f"Status: paper test running, {snap.paper_test:.2f} s of 4 s"
-        else:
-            status = "Status: running" if snap.playing else "Status: paused"
-            if snap.note:
-                status += f" ({snap.note})"
-        if self.status.content != status:
-            self.status.content = status
-        self._set(self.timing, _lines(f"Simulated time: {snap.t:.2f} s",
-                                      f"Real-time factor: {snap.rtf:.2f}",
-                                      f"doStep: {snap.step_ms:.2f} ms wall time per "
-                                      f"{1000 * COMM_STEP:.0f} ms simulated"))
+        """Angles, activations, presets; sliders follow the simulation when it set the
+        excitations itself (paper test, preset, all to zero)."""
+        if self.removed:
+            return
         idx = self.digits.get(self.digit.value, [])
-        self._set(self.angles, _lines(*[f"{self.model.dof_names[i]}: {np.degrees(snap.q[i]):.1f}°" for i in idx]))
-        if snap.u_rev != self._last_u_rev:
+        _set(self.angles, _lines(*[f"{self.model.dof_names[i]}: {np.degrees(snap.q[i]):.1f}°" for i in idx]))
+        if snap.u_rev != self._last_u_rev and len(snap.u) == len(self.sliders):
             self._last_u_rev = snap.u_rev
             for s, v in zip(self.sliders, snap.u):
                 s.value = round(float(v), 6)
         act = np.round(snap.activation, 2)
         if self._last_act is None or np.any(act != self._last_act):
             self._last_act = act
-            rows = [f"{n:<5} {'#' * int(round(20 * a)):<20} {a:4.2f}" for n, a in zip(self.model.muscle_names, act)]
+            rows = [f"{n:<6} {'#' * int(round(20 * a)):<20} {a:4.2f}" for n, a in zip(self.model.muscle_names, act)]
             self.activations.content = "```\n" + "\n".join(rows) + "\n```"
         p = self.presets
         if not p.postures:
@@ -208,10 +326,11 @@ class Controls:
             text = f"Presets: {p.status} (equilibria are computed once in the background and cached)"
         if self._preset_message:
             text += "  \n" + self._preset_message
-        if self.preset_status.content != text:
-            self.preset_status.content = text
+        _set(self.preset_status, text)
 
     def show_stability(self, r):
+        if self.removed:
+            return
         if r.error:
             text = _lines(f"MRE: n/a ({r.error})", LOCAL_NOTE)
         else:
@@ -223,12 +342,13 @@ class Controls:
                           f"Unstable eigenvalues: {r.n_unstable}",
                           f"Most unstable mode: {dom or 'n/a'}",
                           f"State: {rest}, at t = {r.t:.2f} s (max joint speed {r.max_speed_deg_s:.1f} °/s)")
-        self._set(self.stability, text)
-
-    @staticmethod
-    def _set(markdown, text: str):
-        if markdown.content != text:
-            markdown.content = text
+        _set(self.stability, text)
 
     def show_plot(self, image):
-        self.eig_image.image = image
+        if not self.removed:
+            self.eig_image.image = image
+
+
+def _set(markdown, text: str):
+    if markdown.content != text:
+        markdown.content = text

@@ -4,10 +4,12 @@ base frame (z up along the forearm, x anterior), the camera, and the fingertip f
 
 The bones of one link move together, so they are merged into one mesh per link (in the
 link frame) and the scene gets one pose update per moving link and frame. Radius and
-ulna are static (link -1).
+ulna are static (link -1). Models with the same skeleton (skeleton_key) share a scene:
+a model switch rebuilds it only when the bones or the joints differ.
 """
 from __future__ import annotations
 
+import json
 import os
 from dataclasses import dataclass
 
@@ -24,6 +26,17 @@ def meshes_dir() -> str:
     import myo_sim
 
     return os.path.join(str(myo_sim.MODELS_DIR), "meshes")
+
+
+KINEMATIC_DOF_KEYS = ("name", "parent", "pos", "rot", "axis")
+
+
+def skeleton_key(spec: dict) -> str:
+    """What the scene depends on: the bones (meshes, placement), the joints' kinematics
+    and the fingertips. Two models with the same key are drawn and posed alike."""
+    dofs = [{k: d.get(k) for k in KINEMATIC_DOF_KEYS} for d in spec.get("dofs", [])]
+    bodies = [{k: b.get(k) for k in ("name", "link", "pos", "rot", "meshes")} for b in spec.get("bodies", [])]
+    return json.dumps({"dofs": dofs, "bodies": bodies, "fingertips": spec.get("fingertips", {})}, sort_keys=True)
 
 
 def _rot(r) -> np.ndarray:
@@ -112,6 +125,7 @@ class HandScene:
 
     def __init__(self, server, model, mesh_cell: float = MESH_CELL):
         self.server, self.model = server, model
+        self.key = skeleton_key(model.spec)
         scene = server.scene
         scene.set_up_direction("+z")
         self.meshes = link_meshes(model.spec, mesh_cell)
@@ -119,6 +133,7 @@ class HandScene:
         q0 = model.q_pep
         pos, rot = model.link_poses(q0)
         self._handles = {}
+        self._nodes = []                # everything this scene added, for remove()
         self._last = None
         moving_points = []
         for lm in self.meshes:
@@ -126,6 +141,7 @@ class HandScene:
             h = scene.add_mesh_simple(name, lm.vertices.astype(np.float32), lm.faces.astype(np.uint32),
                                       color=STATIC_BONE if lm.link < 0 else BONE, flat_shading=False,
                                       cast_shadow=False, receive_shadow=False)
+            self._nodes.append(h)
             if lm.link >= 0:
                 R, p = rot[lm.link], pos[lm.link]
                 h.wxyz, h.position = wxyz(R), p
@@ -138,15 +154,30 @@ class HandScene:
         self.center = np.array([0.35 * reach, 0.0, 0.3 * reach])
         self.radius = 0.7 * reach
         # the base frame: grid in the horizontal plane through the wrist, axes at the wrist
-        scene.add_grid("/grid", width=0.4, height=0.4, plane="xy", cell_size=0.01, section_size=0.1,
-                       cell_color=(210, 210, 210), section_color=(150, 150, 150), position=(0.0, 0.0, 0.0))
-        scene.add_frame("/base_axes", axes_length=0.04, axes_radius=0.0012, origin_radius=0.002)
-        scene.add_label("/base_axes/up", "up (+z)", position=(0.0, 0.0, 0.045))
-        scene.add_label("/base_axes/anterior", "anterior (+x)", position=(0.045, 0.0, 0.0))
+        add = self._nodes.append
+        add(scene.add_grid("/grid", width=0.4, height=0.4, plane="xy", cell_size=0.01, section_size=0.1,
+                           cell_color=(210, 210, 210), section_color=(150, 150, 150), position=(0.0, 0.0, 0.0)))
+        add(scene.add_frame("/base_axes", axes_length=0.04, axes_radius=0.0012, origin_radius=0.002))
+        add(scene.add_label("/base_axes/up", "up (+z)", position=(0.0, 0.0, 0.045)))
+        add(scene.add_label("/base_axes/anterior", "anterior (+x)", position=(0.045, 0.0, 0.0)))
         self._frame_camera()
         self._tips = model.spec.get("fingertips", {})
         self._force = scene.add_line_segments("/tip_force", points=np.zeros((1, 2, 3), np.float32),
                                               colors=FORCE, thickness=0.002, visible=False)
+        add(self._force)
+
+    def fits(self, spec: dict) -> bool:
+        """Whether this scene draws and poses the model `spec` as it is (same skeleton)."""
+        return skeleton_key(spec) == self.key
+
+    def remove(self):
+        """Take everything this scene added off the scene (before building another)."""
+        for h in reversed(self._nodes):
+            try:
+                h.remove()
+            except Exception:  # noqa: BLE001 - already gone (a parent went first)
+                pass
+        self._nodes, self._handles, self._last = [], {}, None
 
     def _frame_camera(self):
         cam = self.server.initial_camera

@@ -60,7 +60,8 @@ class Snapshot:
 
 
 class Simulation:
-    def __init__(self, fmu: FmuDriver):
+    def __init__(self, fmu: FmuDriver, playing: bool = True, note: str = ""):
+        """Steps `fmu` from rest at its start posture once started, playing or paused."""
         self.fmu = fmu
         self.nmus, self.nq = len(fmu.muscle_names), len(fmu.dof_names)
         self.ntips = len(fmu.tips)
@@ -70,9 +71,9 @@ class Simulation:
         self._u = np.zeros(self.nmus)
         self._tip = np.zeros((self.ntips, 3))
         self._speed: float | None = 1.0
-        self._playing = True
+        self._playing = bool(playing)
         self._error: str | None = None
-        self._note = ""
+        self._note = note
         self._paper_t0: float | None = None
         self._pending: list = []          # actions for the simulation thread (reset, state)
         self._history: deque = deque()    # (wall, sim) over the last second for the RTF
@@ -90,9 +91,11 @@ class Simulation:
         self._thread.start()
 
     def stop(self):
+        """End the thread, then free the FMU instance (also if the thread never started)."""
         self._stop.set()
         self._wake.set()
-        self._thread.join(timeout=5)
+        if self._thread.is_alive():
+            self._thread.join(timeout=5)
         self.fmu.close()
 
     def set_excitation(self, i: int, value: float):
@@ -127,6 +130,8 @@ class Simulation:
             self._playing = bool(playing)
             if playing:
                 self._error = None
+                if self._note.endswith("press Play"):     # said while paused: done with
+                    self._note = ""
         self._wake.set()
 
     @property
