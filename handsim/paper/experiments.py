@@ -16,7 +16,8 @@ from ..model import Model
 from ..simulate import simulate
 from ..sweep import step_size_sweep, step_sizes
 from . import published
-from .analysis import eigenvalue_agreement, fd_system_matrix, wrist_stiffness
+from .analysis import (dof_group, eigenvalue_agreement, fd_system_matrix, joint_kind, mode_stiffness,
+                       wrist_stiffness)
 
 FULL_SWEEP_N, QUICK_SWEEP_N = 16, 5
 BISECTION_STEPS = 6
@@ -154,28 +155,42 @@ def step_size_experiment(model: Model, quick: bool = False, progress: bool = Fal
 
 
 # --- 3./4. equilibria and stability (tables 3 and 4, figure 4) ----------------------------
-def unstable_modes(model: Model, A, tol: float = 1e-9) -> list[dict]:
-    """Every eigenvalue with positive real part, largest first, with the DoF carrying
-    most of its eigenvector's angle part (and that share)."""
+def unstable_modes(model: Model, A, tol: float = 1e-9, top: int = 3) -> list[dict]:
+    """Every eigenvalue with positive real part, largest first (a complex pair gives two
+    entries, as n_unstable counts them), with the DoF carrying most of its eigenvector's
+    angle part (and that share), the `top` DoFs by share, and the wrist or digit whose
+    DoFs together carry the largest share (`group`). The eigenvector's angle part is kept
+    under `_v` (not written to JSON)."""
     w, V = np.linalg.eig(A)
     out = []
     for k in np.argsort(-w.real):
         if w[k].real <= tol:
             break
         vq = np.abs(V[: model.nq, k]) ** 2
+        total = vq.sum()
+        share = vq / total if total > 0 else vq
         j = int(np.argmax(vq))
+        groups = {}
+        for name, c in zip(model.dof_names, share):
+            groups[dof_group(name)] = groups.get(dof_group(name), 0.0) + float(c)
+        g = max(groups, key=groups.get)
         out.append({"re": float(w[k].real), "im": float(w[k].imag), "dof": model.dof_names[j],
-                    "share": float(vq[j] / vq.sum()) if vq.sum() > 0 else 0.0})
+                    "share": float(share[j]),
+                    "dominant_dofs": [[model.dof_names[i], float(share[i])] for i in np.argsort(-share)[:top]],
+                    "group": g, "group_share": groups[g], "joint": joint_kind(model.dof_names[j]),
+                    "_v": V[: model.nq, k].copy()})
     return out
 
 
 def _stability_entry(model: Model, eq, check_eigs: bool) -> dict:
     A = linearize(model, eq.x, eq.u)
     st = stability(A, model)
-    entry = {**eq.as_dict(), **st.as_dict(), "unstable_modes": unstable_modes(model, A),
+    modes = unstable_modes(model, A)
+    entry = {**eq.as_dict(), **st.as_dict(), "unstable_modes": modes,
              "posture_error_max_deg": eq.posture_error_max_deg,
              "posture_error_rms_deg": eq.posture_error_rms_deg,
-             "wrist_stiffness": wrist_stiffness(model, eq.x, eq.u)}
+             "wrist_stiffness": wrist_stiffness(model, eq.x, eq.u),
+             "most_unstable_stiffness": mode_stiffness(model, eq.x, eq.u, modes[0]["_v"]) if modes else None}
     if entry["time_constant"] == float("inf"):
         entry["time_constant"] = None
     if check_eigs:

@@ -297,3 +297,83 @@ def mre_figure(equilibria: dict, paper_mre: dict, path: Path) -> Path:
     ax.grid(alpha=0.3, axis="y")
     fig.tight_layout()
     return _save(fig, path)
+
+
+MODEL_COLOURS = {"hand24": "tab:blue", "hand37": "tab:orange"}
+
+
+def intrinsic_mre_figure(study: dict, path: Path) -> Path:
+    """The intrinsic study as bars: the MRE of hand24 and hand37 per posture and effort
+    (log scale, symmetric-log if some MRE is not positive), the number of unstable
+    eigenvalues written above each bar."""
+    postures, efforts = study["postures"], study["efforts"]
+    models = ("hand24", "hand37")
+    fig, ax = plt.subplots(figsize=(max(6.0, 2.1 * len(postures)), 3.8))
+    x = np.arange(len(postures))
+    k = len(efforts) * len(models)
+    w = 0.8 / k
+    values = []
+    for i, (e, m) in enumerate((e, m) for e in efforts for m in models):
+        v = np.array([study[p][e][m]["mre"] for p in postures], float)
+        values.append(v)
+        pos = x + (i - (k - 1) / 2) * w
+        ax.bar(pos, v, width=w, color=MODEL_COLOURS[m], alpha=1.0 if e == "min" else 0.55,
+               hatch="" if e == "min" else "//", edgecolor="0.3", lw=0.5, label=f"{m}, {e} effort")
+        for xi, vi, p in zip(pos, v, postures):
+            ax.annotate(str(study[p][e][m]["n_unstable"]), (xi, vi), textcoords="offset points", xytext=(0, 2),
+                        ha="center", va="bottom", fontsize=7)
+    allv = np.concatenate(values)
+    if np.all(allv > 0):
+        ax.set_yscale("log")
+        ax.set_ylim(allv.min() / 2, allv.max() * 3)
+    else:
+        ax.set_yscale("symlog", linthresh=1.0)
+        ax.axhline(0, color="k", lw=0.8)
+    ax.set_xticks(x)
+    ax.set_xticklabels(postures)
+    ax.set_xlabel("posture")
+    ax.set_ylabel("MRE (1/s)")
+    ax.set_title("Maximum real part of the eigenvalues: extrinsic only (hand24) and with the intrinsic muscles "
+                 "(hand37)", fontsize=9)
+    ax.legend(fontsize=7, ncol=2)
+    ax.grid(alpha=0.3, axis="y", which="both")
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def intrinsic_eigenvalue_figure(study: dict, path: Path, left: float = -100.0) -> Path:
+    """The real parts of both models' eigenvalues near the origin (Re > `left`,
+    symmetric-log axis), one panel per posture and effort, one row of points per model;
+    the unstable ones right of the line Re = 0, their number in the legend."""
+    postures, efforts = study["postures"], study["efforts"]
+    models = ("hand24", "hand37")
+    fig, axes = plt.subplots(len(efforts), len(postures), figsize=(3.4 * len(postures), 2.3 * len(efforts)),
+                             squeeze=False)
+    rng = np.random.default_rng(0)
+    for r, e in enumerate(efforts):
+        for c, p in enumerate(postures):
+            ax = axes[r, c]
+            right = max(10.0, 2.0 * max(study[p][e][m]["mre"] for m in models))
+            for k, m in enumerate(models):
+                w = np.asarray(study[p][e][m]["_eigenvalues"])
+                re = w.real[w.real > left]
+                y = k + rng.uniform(-0.18, 0.18, re.size)
+                unstable = re > 1e-9
+                ax.scatter(re[~unstable], y[~unstable], s=14, marker="o", facecolors="none",
+                           edgecolors=MODEL_COLOURS[m], linewidths=0.8)
+                ax.scatter(re[unstable], y[unstable], s=22, marker="o", color=MODEL_COLOURS[m],
+                           label=f"{m}: {study[p][e][m]['n_unstable']} unstable, MRE {study[p][e][m]['mre']:.3g}/s")
+            ax.axvline(0, color="k", lw=0.8)
+            ax.set_xscale("symlog", linthresh=1.0)
+            ax.set_xlim(left, right)
+            ax.set_ylim(-0.6, len(models) - 0.4 + 0.9)
+            ax.set_yticks(range(len(models)))
+            ax.set_yticklabels(models if c == 0 else [])
+            ax.grid(alpha=0.3, axis="x")
+            ax.set_title(f"posture {p}, {e} effort", fontsize=9)
+            ax.legend(fontsize=6.5, loc="upper left")
+            if r == len(efforts) - 1:
+                ax.set_xlabel("Re (1/s)")
+    fig.suptitle(f"Real parts of the eigenvalues of A above {left:g}/s (filled: unstable)", fontsize=10)
+    fig.tight_layout()
+    return _save(fig, path)

@@ -7,8 +7,10 @@ import re
 import numpy as np
 
 from . import published
+from .analysis import dof_group
 
 REPRODUCED, PARTLY, NOT = "reproduced", "partly reproduced", "not reproduced"
+HELD_DEG = 1.0          # a posture is held when every angle is within this of its target
 
 
 def _fmt_ms(h):
@@ -90,16 +92,10 @@ def _f(v, fmt=".2g"):
     return "n/a" if v is None else format(v, fmt)
 
 
-def _digit(dof: str) -> str:
-    if dof in ("deviation", "flexion"):
-        return "wrist"
-    if dof in ("cmc_flexion", "cmc_abduction", "mp_flexion", "ip_flexion"):
-        return "thumb"
-    m = re.match(r"(?:mcp|pm|md)(\d)_", dof)
-    return {"2": "index", "3": "middle", "4": "ring", "5": "little"}.get(m.group(1) if m else "", "finger")
+_digit = dof_group
 
 
-def local_instability(eq: dict) -> dict:
+def local_instability(eq: dict, nmus: int = published.MUSCLE_COUNT) -> dict:
     rows = [(p, e, d["mre"], d["n_unstable"]) for p, ds in eq.items() for e, d in ds.items()]
     unstable = [r for r in rows if r[3] > 0]
     ok = len(unstable) == len(rows)
@@ -128,20 +124,24 @@ def local_instability(eq: dict) -> dict:
             "verdict": REPRODUCED if ok else (PARTLY if unstable else NOT),
             "explanation": ("The paper attributes the instability to the extrinsic-only control of the fingers: no "
                             "muscle inserts on the proximal phalanx, so the MCP joints are not independently "
-                            "controlled and the PIP cannot be extended independently (paper figure 5)." + where
+                            "controlled and the PIP cannot be extended independently (paper figure 5)."
+                            + (f" This model has {nmus - published.MUSCLE_COUNT} intrinsic muscles as well (section 6 "
+                               "compares it with the extrinsic-only model)." if nmus > published.MUSCLE_COUNT else "")
+                            + where
                             + (" The wrist carries the weight of the whole hand with the forearm upright, and every "
                                "extrinsic finger and thumb muscle crosses it as well." if "wrist" in first else "") + tc)}
 
 
 def cocontraction(eq: dict, muscles=()) -> dict:
+    extrinsic_only = len(muscles) <= published.MUSCLE_COUNT
     rows = [(p, ds["min"], ds["max"]) for p, ds in eq.items() if "min" in ds and "max" in ds]
     lower = [r for r in rows if r[2]["mre"] < r[1]["mre"]]
     verdict = REPRODUCED if len(lower) == len(rows) else (PARTLY if lower else NOT)
     ours = "; ".join(f"{p}: {a['mre']:.2f} -> {b['mre']:.2f}/s" for p, a, b in rows)
     higher = [r for r in rows if r[2]["mre"] >= r[1]["mre"]]
     if not higher:
-        expl = ("Co-contraction adds muscle stiffness at the wrist; the finger muscles have no redundancy, so their "
-                "excitations hardly change.")
+        expl = ("Co-contraction adds muscle stiffness at the wrist" + ("; the finger muscles have no redundancy, so "
+                "their excitations hardly change." if extrinsic_only else "."))
     else:
         names = None
         for _, _, b in higher:
@@ -149,11 +149,13 @@ def cocontraction(eq: dict, muscles=()) -> dict:
             names = full if names is None else names & full
         wrist_led = [r for r in higher if r[2].get("dominant_dofs") and r[2]["dominant_dofs"][0][0] in ("flexion", "deviation")]
         ws = [r[2]["wrist_stiffness"] for r in higher if r[2].get("wrist_stiffness")]
+        ws_min = [r[1]["wrist_stiffness"] for r in higher if r[1].get("wrist_stiffness")]
         expl = (f"At max effort the search co-contracts the wrist muscles ({', '.join(sorted(names)) or 'none'} at "
                 f"u > 0.9 in every posture where the MRE rises), and the most unstable mode is a wrist mode in "
                 f"{len(wrist_led)} of those {len(higher)} postures.")
         if ws:
             k_min = min(min(w["K_eig"]) for w in ws)
+            k_other = [max(w["K_eig"]) for w in ws]
             g_min = min(min(w["G_eig"]) for w in ws)
             r_min = min(min(w["rest_eig"]) for w in ws)
             worst = {}
@@ -161,34 +163,61 @@ def cocontraction(eq: dict, muscles=()) -> dict:
                 for d in w.get("destabilising", []):
                     worst.setdefault(d["muscle"], []).append(min(d["G_deviation"], d["G_flexion"]))
             top = sorted(worst, key=lambda n: min(worst[n]))[:3]
-            expl += (f" The wrist's static stiffness K = -dtau/dq (excitations fixed) then has a negative eigenvalue "
-                     f"(down to {k_min:.2f} N m/rad, against small positive values at min effort). Its moment-arm "
+            at_min = ""
+            if ws_min:
+                lo = min(min(w["K_eig"]) for w in ws_min)
+                hi = max(max(w["K_eig"]) for w in ws_min)
+                at_min = (f"; at min effort its eigenvalues lie between {lo:.2f} and {hi:.2f} N m/rad"
+                          + (", so the wrist is statically unstable already at min effort" if hi < 0 else
+                             ", negative in some direction" if lo < 0 else ", all positive"))
+            expl += (f" The wrist's static stiffness K = -dtau/dq (excitations fixed; a negative eigenvalue is a "
+                     f"direction in which the wrist diverges) then has its smallest eigenvalue at {k_min:.2f} N m/rad "
+                     f"(the other between {min(k_other):.2f} and {max(k_other):.2f}){at_min}. Its moment-arm "
                      f"part G = -sum F dr/dq, proportional to the muscle forces, reaches {g_min:.2f} N m/rad, while "
-                     f"the muscles' own force-length and tendon stiffness (the rest of K, smallest eigenvalue "
-                     f"{r_min:.2f} N m/rad) does not make up for it in every direction. A muscle adds negative "
-                     f"stiffness when its moment arm grows as the joint turns the way it pulls; in our wrist paths "
-                     f"(polynomial fits to myo-sim's MuJoCo tendon lengths) the largest such terms come from "
-                     f"{', '.join(top)}. So in this model co-contraction at full force destabilises the wrist: the "
-                     f"muscle paths and forces (myo-sim's geometry and F_max) explain the difference. How much "
-                     f"co-contraction the paper's max-effort solutions (SNOPT, a local optimum of a maximisation) "
-                     f"had, and how its moment arms vary, the paper does not say.")
+                     f"the rest of K (the muscles' force-length and tendon stiffness, the passive joints and gravity; "
+                     f"smallest eigenvalue {r_min:.2f} N m/rad) does not make up for it in every direction. A muscle "
+                     f"adds negative stiffness when its moment arm grows as the joint turns the way it pulls; in our "
+                     f"wrist paths (polynomial fits to myo-sim's MuJoCo tendon lengths) the largest such terms come "
+                     f"from {', '.join(top)}.")
+            if len(wrist_led) == len(higher):
+                expl += (" So in this model co-contraction at full force destabilises the wrist: the muscle paths and "
+                         "forces (myo-sim's geometry and F_max) explain the difference.")
+            else:
+                other = {}
+                for p, _, b in higher:
+                    modes = b.get("unstable_modes") or []
+                    if modes and modes[0]["group"] != "wrist":
+                        other.setdefault(modes[0]["group"], []).append(p)
+                share = (f"in none of the {len(higher)} postures" if not wrist_led
+                         else f"in only {len(wrist_led)} of {len(higher)} postures")
+                expl += (" So in this model the wrist is statically unstable at full co-contraction, but the most "
+                         f"unstable mode is the wrist's {share}; "
+                         + ("at the others" if wrist_led else "in each") + " a finger diverges faster ("
+                         + "; ".join(f"{g}: {', '.join(v)}" for g, v in other.items()) + ").")
+            expl += (" How much co-contraction the paper's max-effort solutions (SNOPT, a local optimum of a "
+                     "maximisation) had, and how its moment arms vary, the paper does not say.")
     return {"claim": "Co-contraction (max effort) lowers the MRE, but does not remove the instability",
             "paper": "; ".join(f"{p}: {v['min']} -> {v['max']}/s" for p, v in published.MRE.items()),
             "ours": ours, "verdict": verdict, "explanation": expl}
 
 
-def postures_held(eq: dict) -> dict:
+def postures_held(eq: dict, nmus: int = published.MUSCLE_COUNT) -> dict:
     worst = []
     for p, ds in eq.items():
         d = ds["min"]["posture_error_deg"]
         k = max(d, key=lambda n: abs(d[n]))
         worst.append((p, k, d[k], ds["min"]["posture_error_rms_deg"]))
-    exact = [w for w in worst if abs(w[2]) < 1.0]
+    exact = [w for w in worst if abs(w[2]) < HELD_DEG]
     return {"claim": "The active equilibria hold the ASL postures",
             "paper": "joint angles match the required posture (a constraint of the optimisation)",
             "ours": "; ".join(f"{p}: worst {k} {v:+.1f} deg, RMS {r:.1f} deg" for p, k, v, r in worst),
             "verdict": REPRODUCED if len(exact) == len(worst) else (PARTLY if exact else NOT),
-            "explanation": ("With extrinsic muscles only the middle and ring fingers have three muscles (FDS, FDP, "
+            "explanation": (f"This model adds {nmus - published.MUSCLE_COUNT} intrinsic muscles to the paper's "
+                            f"{published.MUSCLE_COUNT}, so every finger has more muscles than DoFs; but muscles only "
+                            "pull, their excitations are bounded by 1 and stretched muscles pull without excitation, "
+                            "so the search still first minimises the posture error. Section 6 compares the remaining "
+                            "errors with the extrinsic-only model's." if nmus > published.MUSCLE_COUNT else
+                            "With extrinsic muscles only the middle and ring fingers have three muscles (FDS, FDP, "
                             "EDC) for four DoFs and muscles only pull, so the search first minimises the posture "
                             "error. In a fist FDP must out-pull the stretched EDC at the DIP, which over-flexes the "
                             "PIP that EDC cannot extend on its own; the nearest equilibrium opens the DIP and PIP "
@@ -238,6 +267,172 @@ def reference_solver(sweep: dict) -> dict:
                            "(rtol 1e-3), so its steps are of the same order."}
 
 
+def _cells(study: dict):
+    return [(p, e) for p in study["postures"] for e in study["efforts"]]
+
+
+def _range(values, fmt=".2f", unit=""):
+    values = [v for v in values if v is not None]
+    if not values:
+        return "n/a"
+    lo, hi = min(values), max(values)
+    if format(lo, fmt) == format(hi, fmt):
+        return f"{lo:{fmt}}{unit}"
+    return f"{lo:{fmt}} to {hi:{fmt}}{unit}" if lo < 0 else f"{lo:{fmt}}-{hi:{fmt}}{unit}"
+
+
+def _list(items, none="none"):
+    items = list(items)
+    return ", ".join(items) if items else none
+
+
+def intrinsic_conclusion(study: dict) -> list[str]:
+    """The intrinsic study's conclusion, one sentence per finding, each built from the
+    study's numbers (:func:`handsim.paper.intrinsic.compare`)."""
+    ext, intr = "hand24", "hand37"
+    c = study["counts"]
+    cells = _cells(study)
+    n = len(cells)
+    row = {m: [study[p][e][m] for p, e in cells] for m in (ext, intr)}
+    lab = [f"{p}/{e}" for p, e in cells]
+    nadd = len(study["models"][intr].get("added_muscles", []))
+    out = []
+    # 1. the answer
+    uns = c["unstable"][intr]
+    n_range = {m: _range([r["n_unstable"] for r in row[m]], "d") for m in (ext, intr)}
+    if study["stabilised_all"]:
+        out.append(f"Yes: with the {nadd} intrinsic muscles every one of the {n} equilibria is stable "
+                   f"(no eigenvalue with positive real part), where {ext} has {n_range[ext]} unstable eigenvalues each.")
+    elif study["stabilised_any"]:
+        out.append(f"Partly: with the {nadd} intrinsic muscles {len(c['stabilised'])} of the {n} equilibria become "
+                   f"stable ({_list(c['stabilised'])}); {uns} stay unstable.")
+    else:
+        out.append(f"No: with the {nadd} intrinsic muscles the hand is still unstable at {uns} of the {n} equilibria "
+                   f"({n_range[intr]} unstable eigenvalues each, against {n_range[ext]} in {ext}).")
+    # 2. MRE and time constants
+    mre = {m: [r["mre"] for r in row[m]] for m in (ext, intr)}
+    tc = {m: [1.0 / v for v in mre[m] if v > 0] for m in (ext, intr)}
+    s = (f"The MRE is lower with the intrinsic muscles at {len(c['mre_lower'])} of the {n} equilibria"
+         + (f" ({_list(c['mre_lower'])})" if 0 < len(c["mre_lower"]) < n else "")
+         + f" and higher at {len(c['mre_higher'])}" + (f" ({_list(c['mre_higher'])})" if 0 < len(c["mre_higher"]) < n else "")
+         + f": {_range(mre[ext])}/s in {ext}, {_range(mre[intr])}/s in {intr}")
+    if tc[intr]:
+        s += (f", so the fastest instability's time constant 1/MRE is {_range(tc[intr], '.3f')} s against "
+              f"{_range(tc[ext], '.3f')} s (the paper's extrinsic model: 0.1-0.6 s, already too fast for a user "
+              f"to accommodate)")
+    out.append(s + ".")
+    tot = c["n_unstable_total"]
+    out.append(f"Unstable eigenvalues over the {n} equilibria: {tot[ext]} in {ext}, {tot[intr]} in {intr} (fewer at "
+               f"{len(c['fewer_unstable'])}, more at {len(c['more_unstable'])} equilibria).")
+    # 3. postures
+    held = c["held"]
+    tol = study["held_tol_deg"]
+    pe = {m: {p: max(study[p][e][m]["posture_error_max_deg"] for e in study["efforts"]) for p in study["postures"]}
+          for m in (ext, intr)}
+    better = study["postures_held_better"]
+    out.append(f"Postures held (every angle within {tol:g} deg of its target at both efforts): {_list(held[ext])} in "
+               f"{ext}, {_list(held[intr])} in {intr}; so the intrinsic muscles "
+               + ("do" if better else "do not") + " let more postures be held exactly"
+               + ("" if better or held[intr] else " (neither model holds any)" if not held[ext] else "") + ".")
+    changes = ", ".join(f"{p} {pe[ext][p]:.1f} -> {pe[intr][p]:.1f}" for p in study["postures"])
+    rms = {m: {p: max(study[p][e][m]["posture_error_rms_deg"] for e in study["efforts"]) for p in study["postures"]}
+           for m in (ext, intr)}
+    out.append(f"The largest angle error falls at {len(c['error_max_lower'])} of the {len(study['postures'])} postures "
+               f"and the RMS error at {len(c['error_rms_lower'])} (largest error, deg: {changes}; RMS: "
+               + ", ".join(f"{p} {rms[ext][p]:.1f} -> {rms[intr][p]:.1f}" for p in study["postures"]) + ").")
+    diff = max((abs(pe[intr][p] - pe[ext][p]), p) for p in study["postures"])
+    if diff[0] > tol:
+        out.append(f"The two models' equilibria are therefore not at the same angles (the largest errors differ by up "
+                   f"to {diff[0]:.1f} deg, at {diff[1]}), and part of each MRE difference is the posture's.")
+    # 4. where the unstable modes are
+    g = {m: {k: v for k, v in c["unstable_by_group"][m].items() if v} for m in (ext, intr)}
+    if tot[intr]:
+        out.append(f"{intr}'s unstable eigenvalues are carried by the "
+                   + ", ".join(f"{k} ({v})" for k, v in sorted(g[intr].items(), key=lambda kv: -kv[1]))
+                   + f" (the wrist or digit with the largest share of each eigenvector's angle part; {ext}: "
+                   + (", ".join(f"{k} ({v})" for k, v in sorted(g[ext].items(), key=lambda kv: -kv[1])) or "none")
+                   + ").")
+        j = {m: c["unstable_by_joint"][m] for m in (ext, intr)}
+        cross = study["models"][intr].get("added_muscles_cross", {}).get("joints", [])
+        finger = [k for k in ("MCP", "PIP", "DIP") if k in cross]
+        not_crossed = [k for k in ("MCP", "PIP", "DIP") if k not in cross and j[intr].get(k, 0)]
+        s = (f"The largest angle component of {j[intr].get('MCP', 0)} of {intr}'s {tot[intr]} unstable "
+             f"eigenvectors is an MCP DoF, {j[intr].get('PIP', 0)} a PIP and {j[intr].get('DIP', 0)} a DIP "
+             f"({ext}: {j[ext].get('MCP', 0)}, {j[ext].get('PIP', 0)} and {j[ext].get('DIP', 0)} of {tot[ext]})")
+        if cross:
+            s += (f"; the added muscles cross the {' and '.join(finger) or 'no finger'} joints of the fingers"
+                  + (" (and the thumb's CMC)" if "thumb" in cross else "")
+                  + (f", not the {' or '.join(not_crossed)}, where {sum(j[intr].get(k, 0) for k in not_crossed)} "
+                     f"of them lie" if not_crossed else ""))
+        out.append(s + ".")
+        first = {}
+        for (p, e), r in zip(cells, row[intr]):
+            if r["unstable_modes"]:
+                first.setdefault(r["unstable_modes"][0]["group"], []).append(f"{p}/{e}")
+        out.append(f"{intr}'s most unstable mode is carried by the "
+                   + "; ".join(f"{k} at {', '.join(v)}" for k, v in sorted(first.items(), key=lambda kv: -len(kv[1])))
+                   + ".")
+    # 5. mechanism: static stiffness along the most unstable mode
+    st = [(l, r["most_unstable_stiffness"]) for l, r in zip(lab, row[intr]) if r.get("most_unstable_stiffness")]
+    if st:
+        neg = [x for x in st if x[1]["stiffness"] < 0]
+        mus_neg = [x for x in st if x[1]["muscles"] < 0]
+        worst = {}
+        for l, x in st:
+            if x["destabilising"]:
+                worst.setdefault(x["destabilising"][0]["muscle"], []).append(l)
+        arm = [x["moment_arm_part"] / x["muscles"] for _, x in mus_neg if x["muscles"] != 0]
+        s = (f"Along {intr}'s most unstable mode the static stiffness (excitations fixed, muscles in force balance) "
+             f"is negative at {len(neg)} of {len(st)} equilibria ({_range([x['stiffness'] for _, x in st], '.3f')} "
+             f"N m/rad), the muscles' part negative at {len(mus_neg)} ({_range([x['muscles'] for _, x in st], '.3f')}) "
+             f"and the passive joints' and gravity's {_range([x['passive_and_gravity'] for _, x in st], '.3f')} N m/rad")
+        if worst:
+            added = study["models"][intr].get("added_muscles", [])
+            n_ext = sum(len(v) for k, v in worst.items() if k not in added)
+            n_all = sum(len(v) for v in worst.values())
+            kind = ("an extrinsic muscle at every one" if n_ext == n_all else "an intrinsic muscle at every one"
+                    if n_ext == 0 else f"an extrinsic muscle at {n_ext} of {n_all}")
+            s += ("; the muscle that destabilises it most is "
+                  + "; ".join(f"{k} at {', '.join(v)}" for k, v in sorted(worst.items(), key=lambda kv: -len(kv[1])))
+                  + f": {kind}")
+        out.append(s + ".")
+        if arm:
+            s = (f"The muscles' negative part comes from their moment arms growing as the joints turn the way they "
+                 f"pull (at fixed forces: {_range([100 * a for a in arm], '.0f')}% of it)")
+            if min(arm) > 1:
+                s += ", which the muscles' force-length and tendon stiffness do not make up for"
+            out.append(s + ".")
+    # 6. forces
+    fe = {m: [r["muscle_force_N"]["extrinsic"] for r in row[m]] for m in (ext, intr)}
+    more = [l for l, a, b in zip(lab, fe[ext], fe[intr]) if b > a]
+    out.append(f"The extrinsic muscles pull harder in {intr} at {len(more)} of the {n} equilibria (their summed force "
+               f"{_range(fe[ext], '.0f')} N in {ext}, {_range(fe[intr], '.0f')} N in {intr}; the intrinsic muscles "
+               f"add {_range([r['muscle_force_N']['intrinsic'] for r in row[intr]], '.0f')} N).")
+    passive = {}
+    for l, r in zip(lab, row[intr]):
+        for d in r["muscle_force_N"]["intrinsic_without_excitation"]:
+            passive.setdefault(d["muscle"], []).append((l, d["force_N"]))
+    if passive:
+        out.append("Intrinsic muscles that pull without excitation (stretched past their passive slack length): "
+                   + "; ".join(f"{k} ({', '.join(f'{l} {f:.1f} N' for l, f in v)})" for k, v in passive.items())
+                   + ". The extrinsic muscles must balance that force.")
+    return out
+
+
+def intrinsic_finding(study: dict) -> dict:
+    c = study["counts"]
+    n = c["equilibria"]
+    return {"claim": "Adding the intrinsic muscles stabilises the hand (the paper's Discussion expects it)",
+            "paper": "not tested: the paper's model has the 24 extrinsic muscles only, and its Discussion suggests "
+                     "that intrinsic muscles would leave no DoF uncontrolled",
+            "ours": (f"hand37 stable at {n - c['unstable']['hand37']} of {n} equilibria (hand24: "
+                     f"{n - c['unstable']['hand24']}); MRE lower at {len(c['mre_lower'])} of {n}; postures held "
+                     f"within {study['held_tol_deg']:g} deg: {len(c['held']['hand37'])} (hand24: "
+                     f"{len(c['held']['hand24'])}) of {len(study['postures'])}"),
+            "verdict": REPRODUCED if study["stabilised_all"] else PARTLY if study["stabilised_any"] else NOT,
+            "explanation": " ".join(study["conclusion"][1:]) + " Section 6 has the tables."}
+
+
 def all_findings(results: dict) -> list[dict]:
     out = []
     if "test_simulation" in results:
@@ -246,9 +441,12 @@ def all_findings(results: dict) -> list[dict]:
     if sw:
         out += [realtime(sw), stability_limit(sw), reference_solver(sw)]
     eq = results.get("equilibria")
+    nmus = results.get("model", {}).get("nmus", published.MUSCLE_COUNT)
     if eq:
-        out.append(postures_held(eq))
-        out.append(local_instability(eq))
+        out.append(postures_held(eq, nmus))
+        out.append(local_instability(eq, nmus))
         if all("min" in d and "max" in d for d in eq.values()):
             out.append(cocontraction(eq, results.get("model", {}).get("muscle_names", ())))
+    if results.get("intrinsic_study"):
+        out.append(intrinsic_finding(results["intrinsic_study"]))
     return out

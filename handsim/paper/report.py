@@ -30,6 +30,10 @@ def header(res: dict) -> str:
     m = res["model"]
     mode = ("quick (`--quick`: 5 step sizes, the reference checked against rtol 1e-8)" if res["quick"]
             else "full (17 step sizes, the reference checked against rtol 1e-10)")
+    names = {"simulation": "test simulation", "sweep": "step-size sweep", "equilibria": "equilibria and stability"}
+    parts = res.get("parts", list(names))
+    if set(parts) != set(names):
+        mode += "; only the " + " and the ".join(names[p] for p in parts)
     d = res.get("durations_s", {})
     lines = [
         "# Reproduction of Blana et al. 2017, \"Real-time simulation of hand motion for prosthesis control\"",
@@ -62,7 +66,12 @@ def summary(res: dict) -> str:
     for p in eq:
         pm = published.MRE.get(p, {})
         rows.append([f"MRE {p} min / max (1/s)", f"{pm.get('min', 'n/a')} / {pm.get('max', 'n/a')}",
-                     f"{eq[p]['min']['mre']:.2f} / {eq[p]['max']['mre']:.2f}"])
+                     " / ".join(f"{eq[p][e]['mre']:.2f}" if e in eq[p] else "n/a" for e in ("min", "max"))])
+    st = res.get("intrinsic_study")
+    if st:
+        c = st["counts"]
+        rows.append(["unstable equilibria with the intrinsic muscles (section 6)", "not tested",
+                     f"hand37: {c['unstable']['hand37']} of {c['equilibria']} (hand24: {c['unstable']['hand24']})"])
     return "## Summary\n\n" + _table(["quantity", "paper", "ours"], rows) + "\n"
 
 
@@ -227,13 +236,119 @@ def stability_section(res: dict, figs: dict) -> str:
         "Wrist stiffness at each equilibrium (eigenvalues of the symmetric part, N m/rad): K = -dtau/dq with the "
         "excitations fixed and the muscles in force balance; G = -sum F dr/dq, the part from the moment arms "
         "changing with the angle at fixed muscle forces; K - G the rest (muscle force-length and tendon, passive, "
-        "gravity). Total muscle force in N.",
+        "gravity). A negative eigenvalue is a direction in which the wrist is statically unstable. Total muscle force "
+        "in N.",
         "",
         _table(["posture", "effort", "K", "G (moment arms)", "K - G", "sum of muscle forces (N)"], rows),
         "",
         _figure(figs, "mre", "Table 4 as bars: our MRE beside the paper's"),
         _figure(figs, "eigenvalues", "Eigenvalues of A in the complex plane (symmetric-log axes)"),
     ]
+    return "\n".join(text)
+
+
+def _mods(d: dict, names=("hand24", "hand37"), fmt=".2f", key="mre") -> list:
+    return [_f(d[n][key], fmt) for n in names]
+
+
+def _mode_dofs(m: dict) -> str:
+    return ", ".join(f"{n} {w:.2f}" for n, w in m["dominant_dofs"])
+
+
+def intrinsic_section(res: dict, figs: dict) -> str:
+    st = res.get("intrinsic_study")
+    if not st:
+        return ""
+    ext, intr = "hand24", "hand37"
+    models = st["models"]
+    added = models[intr].get("added_muscles", [])
+    cells = [(p, e) for p in st["postures"] for e in st["efforts"]]
+    text = [
+        "## 6. Do intrinsic muscles stabilise the hand?",
+        "",
+        "The paper's Discussion attributes the instability of its extrinsic-only model to the missing intrinsic "
+        "muscles (no extrinsic muscle inserts on the proximal phalanx, so the MCP joint is uncontrolled and the PIP "
+        "cannot be extended on its own) and suggests that adding them would leave no DoF uncontrolled. "
+        f"`{intr}` is `{ext}` ({models[ext]['nmus']} muscles, {models[ext]['nx']} states) plus myo-sim's "
+        f"{len(added)} intrinsic muscles ({', '.join(added)}; {models[intr]['nx']} states), with the same skeleton, "
+        "passive joints and posture targets. Both models' equilibria come from the same search (section 3) and "
+        "their stability from the same linearisation (section 4); "
+        f"{ext}'s equilibria: {models[ext]['equilibria_source']}; {intr}'s: {models[intr]['equilibria_source']}.",
+        "",
+    ]
+    rows = []
+    for p, e in cells:
+        d = st[p][e]
+        rows.append([p, e] + _mods(d) + _mods(d, fmt="d", key="n_unstable")
+                    + _mods(d, key="posture_error_max_deg", fmt=".1f") + _mods(d, key="posture_error_rms_deg", fmt=".1f")
+                    + [" / ".join(f"{d[n]['residual']:.0e}" for n in (ext, intr))])
+    text += [_table(["posture", "effort", f"MRE {ext} (1/s)", f"MRE {intr} (1/s)", f"unstable {ext}",
+                     f"unstable {intr}", f"max posture error {ext} (deg)", f"max posture error {intr} (deg)",
+                     f"RMS posture error {ext} (deg)", f"RMS posture error {intr} (deg)",
+                     "max abs f(x,0,u)"], rows), ""]
+    checks = {n: [st[p][e][n]["eig_check_rel_err"] for p, e in cells if st[p][e][n].get("eig_check_rel_err") is not None]
+              for n in (ext, intr)}
+    if all(checks.values()):
+        text += ["Eigenvalue check (as in section 4, against a finite-difference linearisation): largest relative "
+                 f"difference {max(checks[ext]):.1e} for {ext}, {max(checks[intr]):.1e} for {intr}.", ""]
+    text += ["**Conclusion** (generated from the numbers of this section):", ""]
+    text += [f"- {s}" for s in st["conclusion"]]
+    text += ["", _figure(figs, "intrinsic_mre", f"MRE of {ext} and {intr} per posture and effort (log scale; the "
+                         "number of unstable eigenvalues above each bar)"), ""]
+    # where the unstable modes are
+    text += [f"Unstable eigenvalues of {intr} (a complex pair counts twice, as in the tables). Wrist or digit: "
+             "the group of DoFs with the largest share of the eigenvector's angle part (squared components); "
+             "dominant DoFs: the three largest shares.", ""]
+    rows = []
+    for p, e in cells:
+        for m in st[p][e][intr]["unstable_modes"]:
+            lam = f"{m['re']:.2f}" + (f" {'+' if m['im'] >= 0 else '-'} {abs(m['im']):.2f}i" if m["im"] else "")
+            rows.append([p, e, lam, f"{m['group']} {m['group_share']:.2f}", _mode_dofs(m)])
+    text += [_table(["posture", "effort", "eigenvalue (1/s)", "wrist or digit (share)", "dominant DoFs (shares)"], rows)
+             if rows else f"{intr} has no unstable eigenvalue at these equilibria.", ""]
+    c = st["counts"]
+    groups = list(next(iter(c["unstable_by_group"].values())))
+    joints = sorted({k for m in (ext, intr) for k in c["unstable_by_joint"][m]})
+    rows = [[m] + [c["unstable_by_group"][m].get(g, 0) for g in groups] + [c["n_unstable_total"][m]]
+            + [c["unstable_by_joint"][m].get(j, 0) for j in joints] for m in (ext, intr)]
+    text += [f"Unstable eigenvalues per wrist or digit, and by the joint of the eigenvector's largest angle component, "
+             f"over the {c['equilibria']} equilibria:", "",
+             _table(["model"] + groups + ["total"] + [f"largest: {j}" for j in joints], rows), ""]
+    rows = []
+    for p, e in cells:
+        for n in (ext, intr):
+            ms = st[p][e][n].get("most_unstable_stiffness")
+            if not ms:
+                continue
+            worst = "; ".join(f"{d['muscle']} {d['stiffness']:.3f} ({d['force_N']:.0f} N, u {d['u']:.2f})"
+                              for d in ms["destabilising"])
+            rows.append([p, e, n, f"{ms['stiffness']:.3f}", f"{ms['muscles']:.3f}", f"{ms['moment_arm_part']:.3f}",
+                         f"{ms['passive_and_gravity']:.3f}", worst])
+    text += ["Static stiffness along the most unstable mode (v^T K v for the unit angle part v of its eigenvector, "
+             "K = -dtau/dq with the excitations fixed and every muscle in force balance; N m/rad; negative: the "
+             "joints diverge along v): the muscles' part, of which the part from the moment arms changing with the "
+             "angle at fixed forces, the passive joints and gravity, and the muscles with the most negative parts "
+             "(their force and excitation).", "",
+             _table(["posture", "effort", "model", "stiffness", "muscles", "of which moment arms",
+                     "passive and gravity", "most destabilising muscles"], rows), ""]
+    rows = []
+    for p, e in cells:
+        d = st[p][e]
+        passive = ", ".join(f"{x['muscle']} {x['force_N']:.1f} N" for x in d[intr]["muscle_force_N"]["intrinsic_without_excitation"])
+        rows.append([p, e, f"{d[ext]['muscle_force_N']['extrinsic']:.0f}", f"{d[intr]['muscle_force_N']['extrinsic']:.0f}",
+                     f"{d[intr]['muscle_force_N']['intrinsic']:.0f}", f"{d[ext]['effort_value']:.3f}",
+                     f"{d[intr]['effort_value']:.3f}", passive or "none"])
+    text += ["Muscle forces at the equilibria (sums, N) and effort (sum of u^2):", "",
+             _table(["posture", "effort", f"extrinsic {ext}", f"extrinsic {intr}", f"intrinsic {intr}",
+                     f"sum u^2 {ext}", f"sum u^2 {intr}", "intrinsic muscles pulling without excitation"], rows), ""]
+    partner = st.get("partner", {}).get("model")
+    dofs = res["model"]["dof_names"]
+    if partner:
+        rows = [[f"{p} {e}"] + [f"{st[p][e][partner]['posture_error_deg'][n]:+.1f}" for n in dofs] for p, e in cells]
+        text += [f"Remaining posture error of {partner} per DoF (reached minus target, deg; {res['model']['name']}'s "
+                 "is in section 3):", "", _table(["equilibrium"] + dofs, rows), ""]
+    text += [_figure(figs, "intrinsic_eigenvalues", f"Real parts of the eigenvalues of A near the origin, {ext} "
+                         f"and {intr} (symmetric-log axis; filled: unstable)")]
     return "\n".join(text)
 
 
@@ -260,5 +375,5 @@ DIFFERENCES = """## Known model differences
 
 def write_report(res: dict, figs: dict, findings: list) -> str:
     parts = [header(res), summary(res), simulation_section(res, figs), sweep_section(res, figs), posture_section(res, figs),
-             stability_section(res, figs), findings_section(findings), DIFFERENCES]
+             stability_section(res, figs), findings_section(findings), intrinsic_section(res, figs), DIFFERENCES]
     return "\n".join(p for p in parts if p) + "\n"

@@ -17,11 +17,13 @@ import numpy as np
 from ..derive import postures as posture_targets
 from ..equilibrium import posture_target, single_threaded_blas
 from ..model import ModelFileError, load_model
-from . import experiments, figures, findings, published, report
+from . import experiments, figures, findings, intrinsic, published, report
 
 FIGURES = {"test_simulation": "fig2_test_simulation.png", "step_size": "fig3_step_size.png",
            "postures": "fig1_postures.png", "reached": "postures_reached.png",
-           "excitations": "fig4_excitations.png", "eigenvalues": "eigenvalues.png", "mre": "table4_mre.png"}
+           "excitations": "fig4_excitations.png", "eigenvalues": "eigenvalues.png", "mre": "table4_mre.png",
+           "intrinsic_mre": "intrinsic_mre.png", "intrinsic_eigenvalues": "intrinsic_eigenvalues.png"}
+PARTS = ("simulation", "sweep", "equilibria")
 
 
 class PaperError(Exception):
@@ -120,14 +122,19 @@ def _postures_info(model, names) -> dict:
 
 
 def run(out: str | Path, quick: bool = False, model: str = "hand24", postures=None, fmu=None,
-        progress: bool = True, equilibrium_cache=None, sweep_options: dict | None = None) -> dict:
+        progress: bool = True, equilibrium_cache=None, sweep_options: dict | None = None,
+        parts=PARTS, intrinsic_study: bool = True) -> dict:
     """Every experiment of the paper; returns the results dict (as written to results.json).
 
     postures: names among the model's (default: all, with the equilibrium cache);
     fmu: the FMU for the test simulation (default: build/HandSim.fmu if current, else
     one built for the run); equilibrium_cache: a path for the equilibrium cache file,
     "recompute" to recompute and rewrite the default cache, or False to recompute without it; sweep_options: overrides for the step-size sweep (h_values,
-    t_end, rtol, check_rtol, refine: a reduced run for tests)."""
+    t_end, rtol, check_rtol, refine: a reduced run for tests); parts: which of
+    "simulation", "sweep" and "equilibria" (with the stability analysis) to run;
+    intrinsic_study: with the equilibria, also the other model's of hand24 and hand37
+    (when the run's model is one of them and the other exists) and the comparison
+    (:mod:`handsim.paper.intrinsic`, report section 6)."""
     t_start = time.perf_counter()
     out = Path(out)
     try:
@@ -144,10 +151,15 @@ def run(out: str | Path, quick: bool = False, model: str = "hand24", postures=No
         raise PaperError(f"model {m.name} has no named postures (regenerate it with python -m handsim.derive)")
     if fmu is not None and not Path(fmu).is_file():
         raise PaperError(f"FMU {fmu} does not exist")
+    parts = tuple(parts)
+    bad = [p for p in parts if p not in PARTS]
+    if bad or not parts:
+        raise PaperError(f"unknown part {', '.join(map(repr, bad))}; choose among {', '.join(PARTS)}" if bad
+                         else "no part to run")
     tmp, created = _prepare_output(out)
     try:
         res = _run_all(m, names, quick, fmu, progress, equilibrium_cache if postures is None else False, tmp,
-                       sweep_options or {})
+                       sweep_options or {}, parts, intrinsic_study)
         res["durations_s"]["total"] = time.perf_counter() - t_start
         _write_outputs(res, tmp)
         _swap_into_place(tmp, out)
@@ -158,44 +170,61 @@ def run(out: str | Path, quick: bool = False, model: str = "hand24", postures=No
     return res
 
 
-def _run_all(m, names, quick, fmu, progress, cache, tmp: Path, sweep_options: dict) -> dict:
+def _run_all(m, names, quick, fmu, progress, cache, tmp: Path, sweep_options: dict, parts=PARTS,
+             with_study: bool = True) -> dict:
     from tqdm import tqdm
 
-    stages = ["test simulation", "step-size sweep", "equilibria and stability", "figures"]
+    stages = ([s for s, p in (("test simulation", "simulation"), ("step-size sweep", "sweep"),
+                              ("equilibria and stability", "equilibria")) if p in parts]
+              + (["intrinsic study"] if "equilibria" in parts and with_study else []) + ["figures"])
     bar = tqdm(total=len(stages), desc="paper", disable=not progress)
     durations = {}
-    res = {"model": _model_info(m), "quick": bool(quick), "paper": published.as_dict(), "durations_s": durations}
+    res = {"model": _model_info(m), "quick": bool(quick), "parts": list(parts), "paper": published.as_dict(),
+           "durations_s": durations}
 
     def stage(label):
         bar.set_postfix_str(label)
         return time.perf_counter()
 
     with single_threaded_blas():
-        t0 = stage(stages[0])
-        res["test_simulation"] = experiments.run_test_simulation(m, fmu=fmu)
-        durations["test_simulation"] = time.perf_counter() - t0
-        bar.update(1)
+        if "simulation" in parts:
+            t0 = stage("test simulation")
+            res["test_simulation"] = experiments.run_test_simulation(m, fmu=fmu)
+            durations["test_simulation"] = time.perf_counter() - t0
+            bar.update(1)
 
-        t0 = stage(stages[1])
-        sw = experiments.step_size_experiment(m, quick=quick, progress=progress, **sweep_options)
-        res["step_size"] = sw
-        res["sweep"] = sw["sweep"]
-        res["max_stable_h"] = sw["max_stable_h"]
-        res["rms_at_max_stable_deg"] = sw["rms_at_max_stable_deg"]
-        durations["step_size_sweep"] = time.perf_counter() - t0
-        bar.update(1)
+        if "sweep" in parts:
+            t0 = stage("step-size sweep")
+            sw = experiments.step_size_experiment(m, quick=quick, progress=progress, **sweep_options)
+            res["step_size"] = sw
+            res["sweep"] = sw["sweep"]
+            res["max_stable_h"] = sw["max_stable_h"]
+            res["rms_at_max_stable_deg"] = sw["rms_at_max_stable_deg"]
+            durations["step_size_sweep"] = time.perf_counter() - t0
+            bar.update(1)
 
-        t0 = stage(stages[2])
-        # all the model's postures go through the equilibrium cache; a chosen subset does not
-        eq = experiments.equilibrium_experiment(m, postures=None if cache is not False else names, cache=cache,
-                                                progress=progress)
-        res["equilibria"] = eq["equilibria"]
-        res["equilibria_source"] = eq["source"]
-        res["postures"] = _postures_info(m, names)
-        durations["equilibria_and_stability"] = time.perf_counter() - t0
-        bar.update(1)
+        if "equilibria" in parts:
+            t0 = stage("equilibria and stability")
+            # all the model's postures go through the equilibrium cache; a chosen subset does not
+            eq = experiments.equilibrium_experiment(m, postures=None if cache is not False else names, cache=cache,
+                                                    progress=progress)
+            res["equilibria"] = eq["equilibria"]
+            res["equilibria_source"] = eq["source"]
+            res["postures"] = _postures_info(m, names)
+            durations["equilibria_and_stability"] = time.perf_counter() - t0
+            bar.update(1)
 
-    t0 = stage(stages[3])
+            if with_study:
+                t0 = stage("intrinsic study")
+                study = intrinsic.run_study(m, res["equilibria"], names, cache=cache, progress=progress)
+                if study is not None:
+                    study["models"][m.name]["equilibria_source"] = (f"{res['equilibria_source']} (this run's model, "
+                                                                    "sections 3 and 4)")
+                    res["intrinsic_study"] = study
+                durations["intrinsic_study"] = time.perf_counter() - t0
+                bar.update(1)
+
+    t0 = stage("figures")
     res["figures"] = _figures(m, res, tmp)
     durations["figures"] = time.perf_counter() - t0
     bar.update(1)
@@ -206,24 +235,29 @@ def _run_all(m, names, quick, fmu, progress, cache, tmp: Path, sweep_options: di
 
 def _figures(m, res: dict, tmp: Path) -> dict:
     figs = {}
-    ts = res["test_simulation"]
-    figures.simulation_figure(m, ts["_t"], ts["_q_deg"], tmp / FIGURES["test_simulation"],
-                              f"Test simulation through the {ts['source'].upper()}, h = {ts['h'] * 1e3:g} ms")
-    figs["test_simulation"] = FIGURES["test_simulation"]
-    figures.sweep_figure(res["step_size"], res["paper"], tmp / FIGURES["step_size"])
-    figs["step_size"] = FIGURES["step_size"]
-    targets = {n: posture_target(m, n) for n in res["equilibria"]}
-    figures.posture_figure(m, targets, tmp / FIGURES["postures"])
-    figs["postures"] = FIGURES["postures"]
-    reached = {n: np.array(res["equilibria"][n]["min"]["x"])[: m.nq] for n in res["equilibria"]}
-    figures.reached_postures_figure(m, targets, reached, tmp / FIGURES["reached"])
-    figs["reached"] = FIGURES["reached"]
-    figures.excitation_figure(m.muscle_names, res["equilibria"], tmp / FIGURES["excitations"])
-    figs["excitations"] = FIGURES["excitations"]
-    figures.eigenvalue_figure(res["equilibria"], tmp / FIGURES["eigenvalues"])
-    figs["eigenvalues"] = FIGURES["eigenvalues"]
-    figures.mre_figure(res["equilibria"], published.MRE, tmp / FIGURES["mre"])
-    figs["mre"] = FIGURES["mre"]
+
+    def save(key, fn, *args):
+        fn(*args, tmp / FIGURES[key])
+        figs[key] = FIGURES[key]
+
+    ts = res.get("test_simulation")
+    if ts:
+        save("test_simulation", lambda path: figures.simulation_figure(
+            m, ts["_t"], ts["_q_deg"], path, f"Test simulation through the {ts['source'].upper()}, "
+                                             f"h = {ts['h'] * 1e3:g} ms"))
+    if res.get("step_size"):
+        save("step_size", figures.sweep_figure, res["step_size"], res["paper"])
+    if res.get("equilibria"):
+        targets = {n: posture_target(m, n) for n in res["equilibria"]}
+        save("postures", figures.posture_figure, m, targets)
+        reached = {n: np.array(res["equilibria"][n]["min"]["x"])[: m.nq] for n in res["equilibria"]}
+        save("reached", figures.reached_postures_figure, m, targets, reached)
+        save("excitations", figures.excitation_figure, m.muscle_names, res["equilibria"])
+        save("eigenvalues", figures.eigenvalue_figure, res["equilibria"])
+        save("mre", figures.mre_figure, res["equilibria"], published.MRE)
+    if res.get("intrinsic_study"):
+        save("intrinsic_mre", figures.intrinsic_mre_figure, res["intrinsic_study"])
+        save("intrinsic_eigenvalues", figures.intrinsic_eigenvalue_figure, res["intrinsic_study"])
     return figs
 
 
