@@ -151,14 +151,17 @@ def muscle_parameters(model: mujoco.MjModel, mujoco_name: str) -> dict:
 SLACK_MARGIN = 0.1
 
 
-FIBRE_SPAN = (0.5, 1.5)   # fibre lengths (in L_CEopt) a reconciled muscle spans over its path
+# Fibre lengths (in L_CEopt) a reconciled muscle spans over its sampled path range: never
+# slack beyond its tendon, and at most 0.13 F_max of passive force at the longest path
+# (a 0.5-1.5 span gave RI5 35 N of passive pull at posture B, 0.8 F_max at the extreme).
+FIBRE_SPAN = (0.6, 1.2)
 
 
 def reconcile_with_path(params: dict, model: mujoco.MjModel, mujoco_name: str, lengths) -> dict:
     """L_CEopt and L_slack refitted to the path's sampled length range, for a muscle whose
     stored MuJoCo length range does not fit its path in this hand (myo-sim's RI5: stored
     42.5-46.3 mm, path 27.1-41.8 mm, which leaves it shorter than its tendon in 36 % of the
-    joint range). The fibre is made to span 0.5-1.5 optimal lengths over the sampled path
+    joint range). The fibre is made to span FIBRE_SPAN optimal lengths over the sampled path
     range (keeping MuJoCo's L_CEopt if that is longer); other muscles are left as they are."""
     lo, hi = float(min(lengths)), float(max(lengths))
     spare = (lo - params["l_slack"]) / params["l_ceopt"]
