@@ -11,8 +11,8 @@
  *   within 1e-9 of an integer counts as that integer).  Inputs hold over the step; the
  *   change of the excitations since the previous communication point enters eq 7's du
  *   term at the first internal step (u0 = previous, u1 = new), later steps have u0 = u1.
- * - fmi2ExitInitializationMode starts at rest at the posture q0 (hs_passive_start):
- *   zero velocities and activations, muscles balanced, xdot = 0.
+ * - fmi2ExitInitializationMode starts at rest at the posture q0 with activations a0
+ *   (default 0): zero velocities, every muscle balanced (hs_balance_muscles), xdot = 0.
  * - A refused call (fmi2Error for bad arguments or a call in the wrong mode) changes
  *   nothing: the instance stays usable.  A diverged doStep puts the state back to the
  *   start of that doStep (the last good communication point), so the master can retry
@@ -64,6 +64,7 @@ typedef struct {
     double time, start_time;
     double h;                 /* solver.h */
     double q0[HS_FMU_NQ];
+    double a0[HS_FMU_NMUS];   /* start activations */
     double u[HS_FMU_NMUS];    /* excitations, held over the next doStep */
     double u_prev[HS_FMU_NMUS]; /* excitations over the previous doStep (eq 7's u_n) */
     double tip[HS_FMU_NTIPF];
@@ -150,12 +151,12 @@ static const char *core_reason(int rc) {
 
 /* ---- variables ----------------------------------------------------------------- */
 
-typedef enum { V_NONE, V_SOLVER_H, V_GRAVITY, V_SUBDIVIDE, V_Q0, V_EXC, V_TIP, V_Q, V_QD, V_ACT, V_FORCE } vkind;
+typedef enum { V_NONE, V_SOLVER_H, V_GRAVITY, V_SUBDIVIDE, V_Q0, V_A0, V_EXC, V_TIP, V_Q, V_QD, V_ACT, V_FORCE } vkind;
 
 static vkind lookup(fmi2ValueReference vr, int *k) {
     static const struct { unsigned start; vkind kind; } blocks[] = {
         {HS_FMU_VR_SOLVER_H, V_SOLVER_H}, {HS_FMU_VR_GRAVITY, V_GRAVITY},
-        {HS_FMU_VR_SUBDIVIDE, V_SUBDIVIDE}, {HS_FMU_VR_Q0, V_Q0},
+        {HS_FMU_VR_SUBDIVIDE, V_SUBDIVIDE}, {HS_FMU_VR_Q0, V_Q0}, {HS_FMU_VR_A0, V_A0},
         {HS_FMU_VR_EXCITATION, V_EXC}, {HS_FMU_VR_TIP_FORCE, V_TIP}, {HS_FMU_VR_Q, V_Q},
         {HS_FMU_VR_QD, V_QD}, {HS_FMU_VR_ACTIVATION, V_ACT}, {HS_FMU_VR_FORCE, V_FORCE},
         {HS_FMU_VR_END, V_NONE}};
@@ -168,7 +169,7 @@ static vkind lookup(fmi2ValueReference vr, int *k) {
 static int is_boolean(vkind kind) { return kind == V_GRAVITY || kind == V_SUBDIVIDE; }
 static int is_real(vkind kind) { return kind != V_NONE && !is_boolean(kind); }
 static int is_output(vkind kind) { return kind >= V_Q; }
-static int is_parameter(vkind kind) { return kind == V_SOLVER_H || is_boolean(kind) || kind == V_Q0; }
+static int is_parameter(vkind kind) { return kind == V_SOLVER_H || is_boolean(kind) || kind == V_Q0 || kind == V_A0; }
 
 static const char *var_name(vkind kind, int k, char *buf, size_t n) {
     switch (kind) {
@@ -176,6 +177,7 @@ static const char *var_name(vkind kind, int k, char *buf, size_t n) {
     case V_GRAVITY: snprintf(buf, n, "gravity"); break;
     case V_SUBDIVIDE: snprintf(buf, n, "solver.subdivide"); break;
     case V_Q0: snprintf(buf, n, "q0.%s", hs_fmu_dof_names[k]); break;
+    case V_A0: snprintf(buf, n, "a0.%s", hs_fmu_muscle_names[k]); break;
     case V_EXC: snprintf(buf, n, "excitation.%s", hs_fmu_muscle_names[k]); break;
     case V_TIP: snprintf(buf, n, "fingertip_force.%s.%c", hs_fmu_tip_names[k / 3], hs_fmu_axis_names[k % 3]); break;
     case V_Q: snprintf(buf, n, "q.%s", hs_fmu_dof_names[k]); break;
@@ -229,7 +231,12 @@ static fmi2Status ensure_state(hs_fmu *f, const char *fn) {
     hs_fmu_vars *v = &f->v;
     if (v->mode >= MODE_STEP || v->start_valid) return fmi2OK;
     int rc = hs_passive_start(f->m, &f->d, v->q0, v->x);
-    if (rc) return refuse(f, "%s: no rest state at the start posture q0: %s (code %d)", fn, core_reason(rc), rc);
+    if (!rc) {
+        memcpy(v->x + 2 * HS_FMU_NQ + HS_FMU_NMUS, v->a0, sizeof v->a0);
+        rc = hs_balance_muscles(f->m, &f->d, v->q0, v->a0, v->x + 2 * HS_FMU_NQ);
+    }
+    if (rc) return refuse(f, "%s: no rest state at the start posture q0 with activations a0: %s (code %d)", fn,
+                          core_reason(rc), rc);
     memset(v->xdot, 0, sizeof v->xdot);
     v->start_valid = 1;
     f->force_valid = 0;
@@ -448,6 +455,7 @@ fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
         switch (kind) {
         case V_SOLVER_H: value[i] = v->h; break;
         case V_Q0: value[i] = v->q0[k]; break;
+        case V_A0: value[i] = v->a0[k]; break;
         case V_EXC: value[i] = v->u[k]; break;
         case V_TIP: value[i] = v->tip[k]; break;
         case V_Q: value[i] = v->x[k]; break;
@@ -488,6 +496,9 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
                             "before fmi2ExitInitializationMode (value %g refused)", name, MODE_NAMES[v->mode], x);
         } else if (v->mode == MODE_TERMINATED) {
             status = refuse(f, "fmi2SetReal: the instance is terminated: %s = %g refused", name, x);
+        } else if (kind == V_A0 && !(x >= 0.0 && x <= 1.0)) {
+            status = refuse(f, "fmi2SetReal: %s = %g is out of range: a start activation must be in [0, 1]",
+                            name, x);
         } else if (kind == V_SOLVER_H && !(x > 0.0 && x <= HS_FMU_MAX_SOLVER_H)) {
             status = refuse(f, "fmi2SetReal: solver.h = %g s is out of range: it must be > 0 and <= %g s",
                             x, HS_FMU_MAX_SOLVER_H);
@@ -500,6 +511,7 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
         switch (lookup(vr[i], &k)) {
         case V_SOLVER_H: v->h = x; break;
         case V_Q0: v->q0[k] = x; v->start_valid = 0; f->force_valid = 0; break;
+        case V_A0: v->a0[k] = x; v->start_valid = 0; f->force_valid = 0; break;
         case V_EXC:
             if (x < 0.0 || x > 1.0) {
                 double clamped = x < 0.0 ? 0.0 : 1.0;
@@ -607,10 +619,10 @@ fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t 
 
 /* Serialized layout (native byte order): a header, then the fields of hs_fmu_vars. */
 #define SER_MAGIC "HSFMUST\0"
-#define SER_VERSION 2u
+#define SER_VERSION 3u
 #define SER_GUID_LEN 48
 #define SER_HEADER (8 + 4 + 4 + 8 + 4 + 4 + SER_GUID_LEN)
-#define SER_NDOUBLE (3 + HS_FMU_NQ + 2 * HS_FMU_NMUS + HS_FMU_NTIPF + 2 * HS_FMU_NX)
+#define SER_NDOUBLE (3 + HS_FMU_NQ + 3 * HS_FMU_NMUS + HS_FMU_NTIPF + 2 * HS_FMU_NX)
 #define SER_SIZE (SER_HEADER + 4 * 4 + 8 * SER_NDOUBLE)
 
 static hs_fmu_snapshot *snapshot(hs_fmu *f, fmi2FMUstate s) {
@@ -701,6 +713,7 @@ fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate FMUstate, fmi2Byt
     p = put(p, &v->start_time, 8);
     p = put(p, &v->h, 8);
     p = put(p, v->q0, sizeof v->q0);
+    p = put(p, v->a0, sizeof v->a0);
     p = put(p, v->u, sizeof v->u);
     p = put(p, v->u_prev, sizeof v->u_prev);
     p = put(p, v->tip, sizeof v->tip);
@@ -767,6 +780,7 @@ fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedSta
     p = get(p, &v.start_time, 8);
     p = get(p, &v.h, 8);
     p = get(p, v.q0, sizeof v.q0);
+    p = get(p, v.a0, sizeof v.a0);
     p = get(p, v.u, sizeof v.u);
     p = get(p, v.u_prev, sizeof v.u_prev);
     p = get(p, v.tip, sizeof v.tip);
@@ -781,7 +795,7 @@ fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedSta
         return refuse(f, "%s: corrupt state: mode %d, gravity %d, start flag %d, subdivide %d", fn, ints[0],
                       ints[1], ints[2], ints[3]);
     if (!all_finite(&v.time, 1) || !all_finite(&v.start_time, 1) || !(v.h > 0.0 && v.h <= HS_FMU_MAX_SOLVER_H) ||
-        !all_finite(v.q0, HS_FMU_NQ) || !all_unit(v.u, HS_FMU_NMUS) || !all_unit(v.u_prev, HS_FMU_NMUS) ||
+        !all_finite(v.q0, HS_FMU_NQ) || !all_unit(v.a0, HS_FMU_NMUS) || !all_unit(v.u, HS_FMU_NMUS) || !all_unit(v.u_prev, HS_FMU_NMUS) ||
         !all_finite(v.tip, HS_FMU_NTIPF) || !all_finite(v.x, HS_FMU_NX) || !all_finite(v.xdot, HS_FMU_NX))
         return refuse(f, "%s: corrupt state: a value is non-finite or out of range (solver.h = %g)", fn, v.h);
     hs_fmu_snapshot *s = (hs_fmu_snapshot *)*FMUstate;

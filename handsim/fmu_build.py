@@ -106,7 +106,7 @@ def _real(v) -> str:
 def variables(model: dict) -> list[Variable]:
     """All variables of the FMU in value-reference order (vr = position in the list).
 
-    Blocks: solver.h, gravity, solver.subdivide, q0.<dof>, excitation.<muscle>, fingertip_force.<tip>.<axis>,
+    Blocks: solver.h, gravity, solver.subdivide, q0.<dof>, a0.<muscle>, excitation.<muscle>, fingertip_force.<tip>.<axis>,
     q.<dof>, qd.<dof>, activation.<muscle>, force.<muscle>."""
     dofs = [d["name"] for d in model["dofs"]]
     muscles = [m["name"] for m in model["muscles"]]
@@ -130,6 +130,12 @@ def variables(model: dict) -> list[Variable]:
         add(name=f"q0.{name}", type="Real", causality="parameter", variability="fixed", initial="exact",
             start=q_start[j], unit="rad", display_unit="deg", group="q0", index=j,
             description=f"start angle of {name}: the FMU starts at rest there (muscles balanced, a = 0)")
+    for i, name in enumerate(muscles):
+        add(name=f"a0.{name}", type="Real", causality="parameter", variability="fixed", initial="exact",
+            start=0.0, min=0.0, max=1.0, group="a0", index=i,
+            description=f"start activation of {name}: the FMU starts at rest at q0 with these activations, "
+                        "every muscle balanced (with the excitations set to the same values: an active "
+                        "equilibrium when q0 is one)")
     for i, name in enumerate(muscles):
         add(name=f"excitation.{name}", type="Real", causality="input", variability="continuous",
             start=0.0, min=0.0, max=1.0, group="excitation", index=i,
@@ -170,10 +176,14 @@ def _initial_dependencies(model: dict, v: Variable, index_of: dict[str, int]) ->
     dofs = [d["name"] for d in model["dofs"]]
     if v.group == "q":
         return str(index_of[f"q0.{dofs[v.index]}"])
+    muscles = [m["name"] for m in model["muscles"]]
     if v.group == "force":
         crossed = sorted(model["muscles"][v.index]["dofs"])
-        return " ".join(str(index_of[f"q0.{dofs[j]}"]) for j in crossed)
-    return ""   # velocities and activations start at zero
+        return " ".join([str(index_of[f"q0.{dofs[j]}"]) for j in crossed]
+                        + [str(index_of[f"a0.{muscles[v.index]}"])])
+    if v.group == "activation":
+        return str(index_of[f"a0.{muscles[v.index]}"])
+    return ""   # velocities start at zero
 
 
 def _description(model: dict) -> str:
@@ -302,7 +312,7 @@ def config_header(model: dict) -> str:
         "",
         "/* value references: one block per variable group */",
     ]
-    for group in ("solver_h", "gravity", "subdivide", "q0", "excitation", "tip_force", "q", "qd", "activation", "force", "end"):
+    for group in ("solver_h", "gravity", "subdivide", "q0", "a0", "excitation", "tip_force", "q", "qd", "activation", "force", "end"):
         lines.append(f"#define HS_FMU_VR_{group.upper()} {starts[group]}")
     lines += ["", "static const char *const hs_fmu_dof_names[HS_FMU_NQ] = {"]
     lines += [f"    {_c_string(d['name'])}," for d in model["dofs"]]

@@ -113,8 +113,8 @@ def test_model_structure(hand_fmu, hand_spec):
         assert init[f"q.{d}"] == [f"q0.{d}"]
         assert init[f"qd.{d}"] == []
     for mu in spec["muscles"]:
-        assert init[f"force.{mu['name']}"] == [f"q0.{dofs[j]}" for j in sorted(mu["dofs"])]
-        assert init[f"activation.{mu['name']}"] == []
+        assert init[f"force.{mu['name']}"] == [f"q0.{dofs[j]}" for j in sorted(mu["dofs"])] + [f"a0.{mu['name']}"]
+        assert init[f"activation.{mu['name']}"] == [f"a0.{mu['name']}"]
 
 
 def test_fmpy_info_lists_variables(hand_fmu, hand_spec, capsys):
@@ -829,3 +829,33 @@ def test_subdivision_parameter_keeps_sharp_inputs_stable(slave_factory, hand_mod
     assert split.fmu.getBoolean([split.vr["solver.subdivide"]]) == [1]
     out = _run(split, inputs, H)
     assert len(out) == len(inputs) and all(np.all(np.isfinite(o)) for o in out)
+
+
+def test_start_at_an_active_equilibrium(slave_factory, hand_model):
+    """q0 and a0 of an equilibrium, with the excitations at its u: the FMU starts exactly in
+    that state and, the equilibrium being a fixed point of the step, stays there."""
+    from handsim.equilibrium import equilibrium
+
+    m = hand_model
+    eq = equilibrium(m, "B", "min")
+    q, _, _, a = m.split(eq.x)
+    params = {f"q0.{d}": float(v) for d, v in zip(m.dof_names, q)}
+    params.update({f"a0.{mu}": float(v) for mu, v in zip(m.muscle_names, a)})
+    s = slave_factory()
+    s.set([f"excitation.{mu}" for mu in m.muscle_names], [float(v) for v in eq.u])
+    s.initialize(**params)
+    names = [f"q.{d}" for d in m.dof_names] + [f"activation.{mu}" for mu in m.muscle_names]
+    assert np.allclose(s.get(names), np.concatenate([q, a]), rtol=0, atol=1e-14)
+    forces = s.get([f"force.{mu}" for mu in m.muscle_names])
+    assert np.allclose(forces, m.muscle_forces(eq.x), rtol=1e-12, atol=1e-9)
+    s.fmu.doStep(0.0, 0.1)
+    assert np.abs(np.array(s.get([f"q.{d}" for d in m.dof_names])) - q).max() < 1e-9
+
+
+def test_start_activation_out_of_range_refused(slave_factory, hand_model):
+    s = slave_factory()
+    name = f"a0.{hand_model.muscle_names[0]}"
+    with pytest.raises(FMICallException):
+        s.set([name], [1.5])
+    assert name in s.last() and "[0, 1]" in s.last()
+    assert s.get([name]) == [0.0]

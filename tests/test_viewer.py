@@ -431,7 +431,7 @@ class StubFmu:
     def __init__(self, fail_at=float("inf")):
         self.time, self.fail_at, self.closed = 0.0, fail_at, False
 
-    def reset(self, q0=None, u=None, tip=None):
+    def reset(self, q0=None, u=None, tip=None, a0=None):
         self.time = 0.0
 
     def set_inputs(self, u, tip=None):
@@ -447,7 +447,8 @@ class StubFmu:
     def outputs(self):
         return np.array([self.time]), np.zeros(1), np.zeros(2), np.zeros(2)
 
-    def set_state(self, x, u, t=0.0):
+    def start_at(self, x, u, tip=None):
+        self.time = 0.0
         return True
 
     def close(self):

@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import ctypes
 import shutil
-import struct
 import tempfile
 import zipfile
 from pathlib import Path
@@ -16,7 +15,6 @@ from pathlib import Path
 import numpy as np
 
 TIP_AXES = ("x", "y", "z")
-KNOWN_STATE_VERSIONS = (1, 2)   # serialized HandSim FMU states whose doubles this module can patch
 
 
 class FmuOpenError(Exception):
@@ -68,7 +66,8 @@ class FmuDriver:
         self.tips = [t for t in ("thumb", "index", "middle", "ring", "little")
                      if all(f"fingertip_force.{t}.{a}" in self.vr for a in TIP_AXES)]
         need = ([f"q.{n}" for n in self.dof_names] + [f"qd.{n}" for n in self.dof_names]
-                + [f"q0.{n}" for n in self.dof_names] + [f"excitation.{n}" for n in self.muscle_names]
+                + [f"q0.{n}" for n in self.dof_names] + [f"a0.{n}" for n in self.muscle_names]
+                + [f"excitation.{n}" for n in self.muscle_names]
                 + [f"activation.{n}" for n in self.muscle_names] + [f"force.{n}" for n in self.muscle_names])
         missing = [n for n in need if n not in self.vr]
         if missing:
@@ -76,6 +75,7 @@ class FmuDriver:
                                f"rebuild it with `{how_to_build}`")
         self.vr_exc = [self.vr[f"excitation.{n}"] for n in self.muscle_names]
         self.vr_q0 = [self.vr[f"q0.{n}"] for n in self.dof_names]
+        self.vr_a0 = [self.vr[f"a0.{n}"] for n in self.muscle_names]
         self.vr_tip = [self.vr[f"fingertip_force.{t}.{a}"] for t in self.tips for a in TIP_AXES]
         self.vr_out = ([self.vr[f"q.{n}"] for n in self.dof_names] + [self.vr[f"qd.{n}"] for n in self.dof_names]
                        + [self.vr[f"activation.{n}"] for n in self.muscle_names]
@@ -129,16 +129,19 @@ class FmuDriver:
             raise FmuStepError(new[-1] if new else f"{what}: {_one_line(exc)}") from None
 
     # --- life cycle -------------------------------------------------------------
-    def reset(self, q0=None, u=None, tip=None):
-        """Back to rest (zero velocities and activations, muscles balanced) at q0
-        (default: the FMU's start posture), time 0, with the given inputs."""
+    def reset(self, q0=None, u=None, tip=None, a0=None):
+        """Back to rest (zero velocities, muscles balanced) at q0 (default: the FMU's start
+        posture) with activations a0 (default 0), time 0, with the given inputs. With q0,
+        a0 = u and the excitations u of an active equilibrium, that is its exact state."""
         s = self._slave
         if self._initialized:
             self._call("fmi2Reset", s.reset)
         q0 = self.q_start if q0 is None else np.asarray(q0, float)
+        a0 = np.zeros(len(self.vr_a0)) if a0 is None else np.clip(np.asarray(a0, float), 0.0, 1.0)
         self._call("fmi2SetupExperiment", s.setupExperiment, None, 0.0)
         self._call("fmi2EnterInitializationMode", s.enterInitializationMode)
         self._call("fmi2SetReal(q0)", s.setReal, self.vr_q0, [float(v) for v in q0])
+        self._call("fmi2SetReal(a0)", s.setReal, self.vr_a0, [float(v) for v in a0])
         self.set_inputs(u if u is not None else np.zeros(len(self.vr_exc)), tip)
         self._call("fmi2ExitInitializationMode", s.exitInitializationMode)
         self._initialized = True
@@ -163,51 +166,16 @@ class FmuDriver:
         nq, nm = len(self.dof_names), len(self.muscle_names)
         return v[:nq], v[nq:2 * nq], v[2 * nq:2 * nq + nm], v[2 * nq + nm:]
 
-    def set_state(self, x, u, t: float = 0.0) -> bool:
-        """Start at state x (e.g. an equilibrium) with excitations u, xdot = 0, at time t,
-        through fmi2DeSerializeFMUstate/fmi2SetFMUstate. Call after reset(q0=x's angles).
-        The serialized state is a header, four ints, then the doubles time, start_time,
-        solver.h, q0, u, u_prev, fingertip forces, x, xdot (HSFMUST versions 1 and 2).
-        Returns False (and changes nothing) for another layout, when the FMU refuses the
-        patched state, or when its outputs then do not show x."""
-        s = self._slave
+    def start_at(self, x, u, tip=None) -> bool:
+        """Start at the rest state x (zero velocities, e.g. an active equilibrium) with
+        excitations u: the FMU's q0 and a0 parameters give it exactly, every muscle being
+        balanced at rest. Returns whether the outputs show x."""
         nq, nm = len(self.dof_names), len(self.muscle_names)
-        nx = 2 * nq + 2 * nm
         x = np.asarray(x, float)
-        u = np.clip(np.asarray(u, float), 0.0, 1.0)
-        if x.shape != (nx,) or u.shape != (nm,):
+        if x.shape != (2 * nq + 2 * nm,):
             return False
-        state = None
-        try:
-            state = self._call("fmi2GetFMUstate", s.getFMUstate)
-            raw = bytearray(self._call("fmi2SerializeFMUstate", s.serializeFMUstate, state))
-            if raw[:8] != b"HSFMUST\0":
-                return False
-            version, header, total, snq, snm = struct.unpack_from("=IIQII", raw, 8)
-            ntip = 15
-            size = header + 16 + 8 * (3 + nq + 2 * nm + ntip + 2 * nx)
-            if version not in KNOWN_STATE_VERSIONS or snq != nq or snm != nm or total != len(raw) or size != len(raw):
-                return False
-            off = header + 16
-            struct.pack_into("=d", raw, off, float(t))            # time
-            off += 8 * (3 + nq)                                    # time, start_time, h, q0
-            struct.pack_into(f"={nm}d", raw, off, *u)              # u
-            struct.pack_into(f"={nm}d", raw, off + 8 * nm, *u)     # u_prev (no du at the first step)
-            off += 8 * (2 * nm + ntip)                             # u, u_prev, tip
-            struct.pack_into(f"={nx}d", raw, off, *x)              # x
-            struct.pack_into(f"={nx}d", raw, off + 8 * nx, *np.zeros(nx))  # xdot
-            state = self._call("fmi2DeSerializeFMUstate", s.deSerializeFMUstate, bytes(raw), state)
-            self._call("fmi2SetFMUstate", s.setFMUstate, state)
-        except FmuStepError:
-            return False
-        finally:
-            if state is not None:
-                try:
-                    s.freeFMUstate(state)
-                except Exception:  # noqa: BLE001
-                    pass
+        self.reset(q0=x[:nq], u=u, tip=tip, a0=x[2 * nq + nm:])
         q, _, a, _ = self.outputs()
-        self.time = float(t)
         return bool(np.allclose(q, x[:nq], rtol=0, atol=1e-12) and np.allclose(a, x[2 * nq + nm:], rtol=0, atol=1e-12))
 
     def close(self):

@@ -212,14 +212,13 @@ class Simulation:
                         self._u_rev += 1
                         self._paper_t0 = None
                         u = self._u.copy()
-                    self.fmu.reset(q0=x[: self.nq], u=u, tip=tip)
-                    exact = self.fmu.set_state(x, u)
+                    exact = self.fmu.start_at(x, u, tip=tip)
                     with self._lock:
                         self._playing = False
                         self._error = None
                         self._note = (f"{label}: at the equilibrium state; press Play" if exact else
-                                      f"{label}: at the equilibrium posture with the muscles at rest "
-                                      "(this FMU's state could not be set exactly); press Play")
+                                      f"{label}: the FMU did not start exactly at the equilibrium state; "
+                                      "press Play")
             except FmuStepError as exc:
                 with self._lock:
                     self._error, self._playing = str(exc), False
