@@ -86,3 +86,16 @@ def mujoco_tree(model: dict) -> mujoco.MjModel:
         b.add_joint(name=d["name"], type=mujoco.mjtJoint.mjJNT_HINGE, axis=d["axis"], armature=0.0, damping=0.0)
         bodies.append(b)
     return spec.compile()
+
+
+def mujoco_terms(mj: mujoco.MjModel, data: mujoco.MjData, qpos_index, q, qd):
+    """MuJoCo's mass matrix and bias forces (gravity, Coriolis, centrifugal) of the DoFs at
+    qpos_index, every other joint at its qpos0 and at rest."""
+    data.qpos[:] = mj.qpos0
+    data.qvel[:] = 0
+    data.qpos[qpos_index] = q
+    data.qvel[qpos_index] = qd
+    mujoco.mj_forward(mj, data)
+    M = np.zeros((mj.nv, mj.nv))
+    mujoco.mj_fullM(mj, data, M)
+    return M[np.ix_(qpos_index, qpos_index)], data.qfrc_bias[qpos_index].copy()

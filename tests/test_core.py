@@ -14,7 +14,7 @@ from handsim.excitation import PaperTest
 from handsim.reference import reference_simulate
 from handsim.simulate import rms_angle_error_deg, simulate
 
-from synthetic import mujoco_tree, random_model
+from synthetic import mujoco_terms, mujoco_tree, random_model
 
 SYNTHETIC = [random_model(seed, nq=8, nmus=6) for seed in (11, 12)] + [random_model(13, nq=9, nmus=7, pennation=0.35)]
 
@@ -117,15 +117,7 @@ def compare_with_mujoco(model, mj, qpos_index, rng, n=5, rtol=1e-9):
         q = rng.uniform(model.q_range[:, 0], model.q_range[:, 1])
         qd = rng.normal(0, 3.0, model.nq)
         M, bias = model.multibody_terms(q, qd)
-        data.qpos[:] = mj.qpos0
-        data.qvel[:] = 0
-        data.qpos[qpos_index] = q
-        data.qvel[qpos_index] = qd
-        mujoco.mj_forward(mj, data)
-        Mfull = np.zeros((mj.nv, mj.nv))
-        mujoco.mj_fullM(mj, data, Mfull)
-        Mj = Mfull[np.ix_(qpos_index, qpos_index)]
-        bj = data.qfrc_bias[qpos_index]
+        Mj, bj = mujoco_terms(mj, data, qpos_index, q, qd)
         assert np.abs(M - Mj).max() <= rtol * np.abs(Mj).max()
         # rows of the fingers are tiny: compare each entry relative to its row and column scale
         scale = np.sqrt(np.outer(np.diag(Mj), np.diag(Mj)))

@@ -9,13 +9,13 @@ import sys
 import numpy as np
 import pytest
 
-mujoco = pytest.importorskip("mujoco")
-pytest.importorskip("myo_sim")
+import mujoco
 
 from handsim import paths as hpaths  # noqa: E402
 from handsim.derive import muscles as dmuscles  # noqa: E402
 from handsim.derive import mujoco_reference_model, sampling  # noqa: E402
 from handsim.derive.inertia import composite, load_mesh_in_body, tensor33  # noqa: E402
+from synthetic import mujoco_terms  # noqa: E402
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 MODEL_PATH = os.path.join(REPO, "handsim", "data", "hand24.json")
@@ -162,18 +162,8 @@ def test_mass_matrix_and_bias_match_mujoco(mj, ref):
     for _ in range(5):
         q = rngs[:, 0] + (rngs[:, 1] - rngs[:, 0]) * rng.random(len(idx))
         qd = rng.normal(0.0, 2.0, len(idx))
-        data.qpos[:] = model.qpos0
-        data.qvel[:] = 0
-        data.qpos[idx] = q
-        data.qvel[idx] = qd
-        mujoco.mj_forward(model, data)
-        Mj = np.zeros((model.nv, model.nv))
-        mujoco.mj_fullM(model, data, Mj)
-        Mj = Mj[np.ix_(idx, idx)]
-        bj = data.qfrc_bias[idx].copy()
-        data.qvel[:] = 0
-        mujoco.mj_forward(model, data)
-        gj = data.qfrc_bias[idx].copy()         # gravity torque alone
+        Mj, bj = mujoco_terms(model, data, idx, q, qd)
+        _, gj = mujoco_terms(model, data, idx, q, np.zeros(len(q)))   # gravity torque alone
         results.append((mass_matrix(mj, q), Mj, rnea(mj, q, qd, np.zeros(len(q)), g), bj,
                         rnea(mj, q, np.zeros(len(q)), np.zeros(len(q)), g), gj))
     for M, Mj, b, bj, gt, gj in results:

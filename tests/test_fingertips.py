@@ -11,8 +11,7 @@ from handsim.model import read_model_file
 
 from test_core import assert_rowwise_close, central_difference, check_jacobians
 
-mujoco = pytest.importorskip("mujoco")
-pytest.importorskip("myo_sim")
+import mujoco  # noqa: E402
 
 from handsim.derive import myosim  # noqa: E402
 from handsim.derive.inertia import load_mesh_in_body  # noqa: E402

@@ -17,8 +17,7 @@ from handsim.model import read_model_file
 
 from test_core import check_jacobians, compare_with_mujoco
 
-mujoco = pytest.importorskip("mujoco")
-pytest.importorskip("myo_sim")
+import mujoco  # noqa: E402
 
 from handsim.derive import muscles as dmuscles  # noqa: E402
 from handsim.derive import mujoco_reference_model, sampling  # noqa: E402
