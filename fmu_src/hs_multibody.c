@@ -224,13 +224,14 @@ static void mcross(const double aw[3], const double av[3], const double bw[3], c
 }
 
 void hs_rnea_derivatives(const hs_model *m, hs_data *d, const double *qd, const double *qdd,
-                         double *dtau_dq, double *dtau_dqd) {
+                         double *dtau_dq, double *dtau_dqd, double *M) {
     int nq = m->nq;
     world_link L[HS_MAX_DOF];
     (void)qd; (void)qdd;   /* hs_rnea stored everything needed */
     /* entries for j neither an ancestor nor a descendant of k stay zero */
     if (dtau_dq) memset(dtau_dq, 0, sizeof(double) * nq * nq);
     if (dtau_dqd) memset(dtau_dqd, 0, sizeof(double) * nq * nq);
+    if (M) memset(M, 0, sizeof(double) * nq * nq);
     for (int i = 0; i < nq; i++) {
         const hs_dof *J = &m->dofs[i];
         const hs_link *B = &d->link[i];
@@ -303,6 +304,14 @@ void hs_rnea_derivatives(const hs_model *m, hs_data *d, const double *qd, const 
             w->rw[a] = w->D11[a]*w->sw[0] + w->D11[3+a]*w->sw[1] + w->D11[6+a]*w->sw[2];
         cross(w->hf, w->sv, t);
         for (int a = 0; a < 3; a++) w->rw[a] += 2.0 * t[a];
+        /* the mass matrix comes with the composites: M_ij = S_i . I^C_j S_j, i = j or an
+         * ancestor of j (so the step needs no separate composite-rigid-body pass) */
+        if (M) {
+            for (int i = j; i >= 0; i = m->dofs[i].parent) {
+                double v = dot(L[i].sw, w->cn) + dot(L[i].sv, w->cf);
+                M[i*nq + j] = v; M[j*nq + i] = v;
+            }
+        }
     }
     double g0[3] = {0, 0, 0}, zero[3] = {0, 0, 0};
     if (d->gravity_on) { g0[0] = -m->gravity[0]; g0[1] = -m->gravity[1]; g0[2] = -m->gravity[2]; }

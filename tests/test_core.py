@@ -304,3 +304,15 @@ def test_subdivision_changes_the_paper_test_little(hand):
         hand.set_max_halvings(0)
     assert not np.array_equal(plain, split)
     assert rms_angle_error_deg(hand, split, fine) <= rms_angle_error_deg(hand, plain, fine) * 1.1
+
+
+def test_step_mass_matrix_equals_the_composite_rigid_body_one(hand):
+    """The step takes M from the derivative sweep's composites; the checks against MuJoCo
+    use the separate CRBA: both must be the same matrix."""
+    rng = np.random.default_rng(8)
+    for x, xdot, u in random_states(hand, rng, 3):
+        _, fxdot, _ = hand.jacobians(x, xdot, u)
+        M_step = fxdot[hand.nq:2 * hand.nq, hand.nq:2 * hand.nq]
+        M_crba, _ = hand.multibody_terms(x[: hand.nq], x[hand.nq:2 * hand.nq])
+        scale = np.sqrt(np.outer(np.diag(M_crba), np.diag(M_crba)))   # per entry, as against MuJoCo
+        assert np.all(np.abs(M_step - M_crba) <= 1e-9 * scale)
