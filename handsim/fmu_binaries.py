@@ -1,6 +1,7 @@
 """Check the binaries inside an FMU: each is the right format for its binaries/ folder
 (ELF, PE32+ or Mach-O, and the instruction set, read from the file header by a small
-parser below) and exports exactly the FMI 2.0 co-simulation functions (the dynamic symbol
+parser below) and exports exactly the FMI functions of its version (FMI 2.0's co-simulation
+functions, or all of FMI 3.0's, as the FMI 3.0 glue exports them) (the dynamic symbol
 table of an ELF file, the export table of a PE DLL, the export trie of a Mach-O dylib, read
 with the ``lief`` package).
 
@@ -18,7 +19,7 @@ import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 
-from .platforms import PLATFORMS
+from .platforms import PLATFORMS, PLATFORMS3
 
 # The functions of FMI 2.0 every FMU has (spec section 2.1) and those of co-simulation
 # (section 4.2): what a co-simulation FMU exports, nothing more.
@@ -35,6 +36,32 @@ FMI2_COSIMULATION = (
     "fmi2GetStatus", "fmi2GetRealStatus", "fmi2GetIntegerStatus", "fmi2GetBooleanStatus", "fmi2GetStringStatus",
 )
 FMI2_CS_FUNCTIONS = frozenset(FMI2_COMMON + FMI2_COSIMULATION)
+# FMI 3.0 (fmi3Functions.h): the common functions, then those of Model Exchange, Co-Simulation
+# and Scheduled Execution. The FMI 3.0 FMU exports all of them, those of the interfaces it
+# does not provide refusing with a message, so an importer that resolves every symbol loads it.
+FMI3_COMMON = (
+    "fmi3GetVersion", "fmi3SetDebugLogging", "fmi3InstantiateModelExchange", "fmi3InstantiateCoSimulation",
+    "fmi3InstantiateScheduledExecution", "fmi3FreeInstance", "fmi3EnterInitializationMode",
+    "fmi3ExitInitializationMode", "fmi3EnterEventMode", "fmi3Terminate", "fmi3Reset",
+    *(f"fmi3{op}{t}" for op in ("Get", "Set") for t in ("Float32", "Float64", "Int8", "UInt8", "Int16", "UInt16",
+                                                        "Int32", "UInt32", "Int64", "UInt64", "Boolean", "String",
+                                                        "Binary", "Clock")),
+    "fmi3GetNumberOfVariableDependencies", "fmi3GetVariableDependencies", "fmi3GetFMUState", "fmi3SetFMUState",
+    "fmi3FreeFMUState", "fmi3SerializedFMUStateSize", "fmi3SerializeFMUState", "fmi3DeserializeFMUState",
+    "fmi3GetDirectionalDerivative", "fmi3GetAdjointDerivative", "fmi3EnterConfigurationMode",
+    "fmi3ExitConfigurationMode", "fmi3GetIntervalDecimal", "fmi3GetIntervalFraction", "fmi3GetShiftDecimal",
+    "fmi3GetShiftFraction", "fmi3SetIntervalDecimal", "fmi3SetIntervalFraction", "fmi3SetShiftDecimal",
+    "fmi3SetShiftFraction", "fmi3EvaluateDiscreteStates", "fmi3UpdateDiscreteStates",
+)
+FMI3_MODEL_EXCHANGE = (
+    "fmi3EnterContinuousTimeMode", "fmi3CompletedIntegratorStep", "fmi3SetTime", "fmi3SetContinuousStates",
+    "fmi3GetContinuousStateDerivatives", "fmi3GetEventIndicators", "fmi3GetContinuousStates",
+    "fmi3GetNominalsOfContinuousStates", "fmi3GetNumberOfEventIndicators", "fmi3GetNumberOfContinuousStates",
+)
+FMI3_COSIMULATION = ("fmi3EnterStepMode", "fmi3GetOutputDerivatives", "fmi3DoStep")
+FMI3_SCHEDULED_EXECUTION = ("fmi3ActivateModelPartition",)
+FMI3_FUNCTIONS = frozenset(FMI3_COMMON + FMI3_MODEL_EXCHANGE + FMI3_COSIMULATION + FMI3_SCHEDULED_EXECUTION)
+FUNCTIONS = {"2.0": FMI2_CS_FUNCTIONS, "3.0": FMI3_FUNCTIONS}
 # zig's Mach-O linker exports these two linker-defined symbols from every dylib (the image
 # header and the DSO handle); they are not functions and name nothing of the FMU.
 MACHO_LINKER_SYMBOLS = frozenset({"__mh_dylib_header", "___dso_handle"})
@@ -45,7 +72,7 @@ MACHO_CPUS = {0x01000007: "x86_64", 0x0100000C: "aarch64"}
 # what each binaries/ folder may hold: linux64 is x86-64, or aarch64 in a device FMU
 # (handsim.platforms: linux64-aarch64)
 EXPECTED: dict[str, set[tuple[str, str]]] = {}
-for _p in PLATFORMS:
+for _p in PLATFORMS + PLATFORMS3:
     EXPECTED.setdefault(_p.folder, set()).add((_p.format, _p.machine))
 
 
@@ -172,9 +199,9 @@ class BinaryReport:
                ("" if self.ok else " -- " + "; ".join(self.problems))
 
 
-def check_binary(name: str, path: Path, identifier: str) -> BinaryReport:
+def check_binary(name: str, path: Path, identifier: str, fmi_version: str = "2.0") -> BinaryReport:
     """Check one extracted binary `name` (binaries/<folder>/<file>) of an FMU whose
-    modelIdentifier is `identifier`."""
+    modelIdentifier is `identifier` and fmiVersion `fmi_version`."""
     problems: list[str] = []
     parts = name.split("/")
     folder = parts[1] if len(parts) == 3 else ""
@@ -194,19 +221,23 @@ def check_binary(name: str, path: Path, identifier: str) -> BinaryReport:
             problems.append("not a shared library")
         if header.machine == "arm" and header.detail != "hard-float":
             problems.append("32-bit ARM binary without the hard-float ABI")
-    suffix = next((p.suffix for p in PLATFORMS if p.folder == folder), None)
+    suffix = next((p.suffix for p in PLATFORMS + PLATFORMS3 if p.folder == folder), None)
+    functions = FUNCTIONS.get(fmi_version)
+    if functions is None:
+        problems.append(f"fmiVersion {fmi_version!r} is neither 2.0 nor 3.0")
+        functions = frozenset()
     if suffix and parts[-1] != identifier + suffix:
         problems.append(f"file should be {identifier}{suffix} (the modelIdentifier)")
     missing = extra = frozenset()
     if header is not None:
         names = exported_symbols(path)
         allowed = MACHO_LINKER_SYMBOLS if header.format == "macho" else frozenset()
-        missing = frozenset(FMI2_CS_FUNCTIONS - names)
-        extra = frozenset(names - FMI2_CS_FUNCTIONS - allowed)
+        missing = frozenset(functions - names)
+        extra = frozenset(names - functions - allowed)
         if missing:
             problems.append(f"does not export {', '.join(sorted(missing))}")
         if extra:
-            problems.append(f"exports {len(extra)} symbols besides the FMI 2.0 functions: "
+            problems.append(f"exports {len(extra)} symbols besides the FMI {fmi_version} functions: "
                             f"{', '.join(sorted(extra)[:8])}{' ...' if len(extra) > 8 else ''}")
     glibc = glibc_needed(path) if header is not None and header.format == "elf" else None
     macos = macos_min_version(path) if header is not None and header.format == "macho" else None
@@ -222,7 +253,8 @@ def check_fmu(fmu: str | Path) -> list[BinaryReport]:
     fmu = Path(fmu)
     if not fmu.is_file():
         raise FileNotFoundError(f"{fmu}: no such FMU")
-    identifier = fmpy.read_model_description(str(fmu)).coSimulation.modelIdentifier
+    md = fmpy.read_model_description(str(fmu))
+    identifier = md.coSimulation.modelIdentifier
     with zipfile.ZipFile(fmu) as zf, tempfile.TemporaryDirectory(prefix="handsim-bin-") as tmp:
         names = sorted(n for n in zf.namelist() if n.startswith("binaries/") and not n.endswith("/"))
         if not names:
@@ -230,7 +262,7 @@ def check_fmu(fmu: str | Path) -> list[BinaryReport]:
         reports = []
         for n in names:
             path = Path(zf.extract(n, tmp))
-            reports.append(check_binary(n, path, identifier))
+            reports.append(check_binary(n, path, identifier, md.fmiVersion))
     return reports
 
 

@@ -19,11 +19,21 @@ from .limits import AXES as TIP_AXES, FINGERTIPS
 
 
 def input_names(model_description) -> tuple[list[str], list[str]]:
-    """(excitation inputs, fingertip-force inputs) of an FMU's model description."""
+    """(excitation inputs, fingertip-force inputs) of an FMU's model description: the FMI 2.0
+    FMU's excitation.<MUSCLE> scalars, or the FMI 3.0 FMU's one array ``excitation``."""
     inputs = [v.name for v in model_description.modelVariables if v.causality == "input"]
-    exc = [n for n in inputs if n.startswith("excitation.")]
+    exc = [n for n in inputs if n.startswith("excitation.") or n == "excitation"]
     tips = [f"fingertip_force.{t}.{a}" for t in FINGERTIPS for a in TIP_AXES]
     return exc, [n for n in tips if n in inputs]
+
+
+def n_excitations(model_description) -> int:
+    """The number of muscles the FMU's excitation inputs drive (scalars or one array)."""
+    total = 0
+    for v in model_description.modelVariables:
+        if v.causality == "input" and (v.name.startswith("excitation.") or v.name == "excitation"):
+            total += math.prod(int(d.start) for d in v.dimensions) if v.dimensions else 1
+    return total
 
 
 def input_table(model_description, excitation, times, tip_forces=None) -> np.ndarray:
@@ -31,14 +41,27 @@ def input_table(model_description, excitation, times, tip_forces=None) -> np.nda
     excitation (excitation(t) -> one value per muscle, in model order) and one per
     fingertip-force component (tip_forces(t) -> 15 values, or zero)."""
     exc, tips = input_names(model_description)
+    nm = n_excitations(model_description)
+    array = exc == ["excitation"]      # FMI 3.0: one array column
+    if array:
+        # fmpy's Input stacks all continuous Float64 inputs into one table, so they must have
+        # one shape: with the 24-vector excitation no scalar force column can sit beside it
+        if tip_forces is not None:
+            raise ValueError("fmpy's simulate_fmu cannot feed the FMI 3.0 FMU's excitation array and scalar "
+                             "fingertip forces together (its inputs must share one shape): set the forces in a "
+                             "loop over fmpy.fmi3.FMU3Slave instead")
+        tips = []
     times = np.asarray(times, dtype=float)
-    dtype = [("time", np.float64)] + [(n, np.float64) for n in exc + tips]
+    columns = [("excitation", np.float64, (nm,))] if array else [(n, np.float64) for n in exc]
+    dtype = [("time", np.float64)] + columns + [(n, np.float64) for n in tips]
     table = np.zeros(len(times), dtype=dtype)
     table["time"] = times
     u = np.array([np.asarray(excitation(t), dtype=float) for t in times])
-    if u.shape != (len(times), len(exc)):
-        raise ValueError(f"excitation(t) must give {len(exc)} values, got shape {u.shape[1:]}")
-    for i, n in enumerate(exc):
+    if u.shape != (len(times), nm):
+        raise ValueError(f"excitation(t) must give {nm} values, got shape {u.shape[1:]}")
+    if array:
+        table["excitation"] = u
+    for i, n in enumerate([] if array else exc):
         table[n] = u[:, i]
     if tip_forces is not None:
         F = np.array([np.asarray(tip_forces(t), dtype=float) for t in times])
@@ -79,9 +102,8 @@ def simulate_fmu_paper_test(fmu: str | Path, h: float | None = None, t_end: floa
     md = fmpy.read_model_description(str(fmu))
     if h is None:
         h = next(float(v.start) for v in md.modelVariables if v.name == "solver.h")
-    exc, _ = input_names(md)
     t = paper_test_grid(h, t_end)
-    table = input_table(md, PaperTest(len(exc)), t)
+    table = input_table(md, PaperTest(n_excitations(md)), t)
     values = {"solver.h": h, **(start_values or {})}
     return fmpy.simulate_fmu(str(fmu), start_values=values, input=table, stop_time=float(t[-1]),
                              output_interval=h, **kwargs)

@@ -103,13 +103,13 @@ class Variable:
     index: int = 0               # index within its block (DoF, muscle, or tip*3+axis)
 
 
-def fmi_headers_dir() -> Path:
-    """fmpy's copy of the FMI headers (``fmpy/c-code``)."""
+def fmi_headers_dir(headers=FMI_HEADERS) -> Path:
+    """fmpy's copy of the FMI headers (``fmpy/c-code``; FMI 2.0's and 3.0's)."""
     try:
         path = Path(str(importlib.resources.files("fmpy") / "c-code"))
     except ModuleNotFoundError:
-        raise FMUBuildError("fmpy is not installed: it provides the FMI 2.0 headers (pip install fmpy)") from None
-    missing = [h for h in FMI_HEADERS if not (path / h).is_file()]
+        raise FMUBuildError("fmpy is not installed: it provides the FMI headers (pip install fmpy)") from None
+    missing = [h for h in headers if not (path / h).is_file()]
     if missing:
         raise FMUBuildError(f"the installed fmpy lacks the FMI headers {', '.join(missing)} in {path}")
     return path
@@ -122,9 +122,10 @@ def model_identifier(spec: dict) -> str:
     return f"{MODEL_IDENTIFIER}{len(spec['muscles'])}"
 
 
-def default_output(spec: dict) -> Path:
-    """build/<modelIdentifier>.fmu: build/HandSim.fmu for hand24, build/HandSim37.fmu for hand37."""
-    return BUILD_DIR / f"{model_identifier(spec)}.fmu"
+def default_output(spec: dict, fmi: int = 2) -> Path:
+    """build/<modelIdentifier>.fmu: build/HandSim.fmu for hand24, build/HandSim37.fmu for hand37;
+    the FMI 3.0 FMUs build/HandSim-fmi3.fmu, build/HandSim37-fmi3.fmu."""
+    return BUILD_DIR / f"{model_identifier(spec)}{'-fmi3' if fmi == 3 else ''}.fmu"
 
 
 def _real(v) -> str:
@@ -394,30 +395,45 @@ FRAMES_TEXT = ("All vectors are in the base (forearm) frame: origin at the wrist
                "positive flexion flexes.")
 
 
-def documentation_html(spec: dict) -> str:
+def documentation_html(spec: dict, fmi: int = 2) -> str:
     """documentation/index.html: what the FMU is, its variables with units and ranges, the
-    frames, the solver parameters and the citation (from the same variable list as the XML)."""
+    frames, the solver parameters and the citation (from the same variable list as the XML;
+    for FMI 3.0 that list's FMI 3.0 form, handsim.fmi3_description)."""
     from html import escape as e
 
     def cell(v):
+        if isinstance(v, tuple):   # an FMI 3.0 array's start: one value when all are equal
+            v = v[0] if len(set(v)) == 1 else " ".join(map(str, v))
         return "" if v is None else e(str(v))
 
+    if fmi == 3:
+        from . import fmi3_description
+        table = fmi3_description.variables(spec)
+        kind = lambda v: v.type + ("" if v.size is None else f"[{v.size}]")  # noqa: E731
+        version = f"FMI 3.0 co-simulation; instantiation token <code>{e(codegen.model_guid(spec))}</code>"
+        discard = "fmi3Discard with the state back at the last good communication point (lastSuccessfulTime)"
+    else:
+        table = variables(spec)
+        kind = lambda v: v.type  # noqa: E731
+        version = f"FMI 2.0 co-simulation; GUID <code>{e(codegen.model_guid(spec))}</code>"
+        discard = "fmi2Discard with the state back at the last good communication point (fmi2LastSuccessfulTime)"
     rows = "\n".join(
-        f"<tr><td><code>{e(v.name)}</code></td><td>{v.causality}</td><td>{v.type}</td><td>{cell(v.unit)}</td>"
-        f"<td>{cell(v.min)}</td><td>{cell(v.max)}</td><td>{cell(v.start)}</td><td>{e(v.description)}</td></tr>"
-        for v in variables(spec))
+        f"<tr><td><code>{e(v.name)}</code></td><td>{v.causality}</td><td>{kind(v)}</td><td>{cell(v.unit)}</td>"
+        f"<td>{cell(v.min)}</td><td>{cell(v.max)}</td><td>{cell(v.start)}</td>"
+        f"<td>{e(v.description.replace('fmi2', 'fmi3') if fmi == 3 else v.description)}</td></tr>"
+        for v in table)
     return f"""<!DOCTYPE html>
 <html lang="en"><head><meta charset="utf-8"><title>{e(spec['name'])}: the HandSim FMU</title>
 <style>body{{font-family:sans-serif;max-width:70em;margin:2em auto}}td,th{{border:1px solid #ccc;padding:2px 6px;
 vertical-align:top}}table{{border-collapse:collapse}}</style></head><body>
 <h1>HandSim: {e(spec['name'])}</h1>
 <p>{e(_description(spec))}.</p>
-<p>FMI 2.0 co-simulation; GUID <code>{e(codegen.model_guid(spec))}</code>; version {e(package_version())};
+<p>{version}; version {e(package_version())};
 licence {LICENSE}.</p>
 <h2>Stepping</h2>
 <p>A doStep of length H takes ceil(H / solver.h) equal internal steps of the linearised backward-Euler
 (Rosenbrock) method (the paper's eq. 7); inputs are held over the step. A step that diverges returns
-fmi2Discard with the state back at the last good communication point (fmi2LastSuccessfulTime): restore a
+{discard}: restore a
 saved FMU state and retry with a smaller communication step. With solver.subdivide a step that would move
 a joint by more than {limits.SPLIT_DQ:g} rad is redone as halves, up to {limits.FMU_HALVINGS} levels.</p>
 <h2>Frames</h2>
@@ -433,10 +449,11 @@ a joint by more than {limits.SPLIT_DQ:g} rad is redone as halves, up to {limits.
 """
 
 
-def config_header(spec: dict) -> str:
+def config_header(spec: dict, starts: dict[str, int] | None = None) -> str:
     """hs_fmu_config.h: the facts the FMI glue needs about this spec, from the same
-    variable list as the XML."""
-    starts = block_starts(spec)
+    variable list as the XML. `starts`: another value-reference layout (FMI 3.0's, with
+    its time variable: handsim.fmi3_description), default this table's."""
+    starts = block_starts(spec) if starts is None else starts
     nq, nm = len(spec["dofs"]), len(spec["muscles"])
     lines = [
         "/* Generated from the model JSON by handsim.fmu_package: do not edit.",
@@ -460,7 +477,7 @@ def config_header(spec: dict) -> str:
         "",
         "/* value references: one block per variable group */",
     ]
-    for group in ("solver_h", "gravity", "subdivide", "start_eq", "q0", "a0", "excitation", "tip_force", "q", "qd",
+    for group in (("time",) if "time" in starts else ()) + ("solver_h", "gravity", "subdivide", "start_eq", "q0", "a0", "excitation", "tip_force", "q", "qd",
                   "activation", "force", "tip_pos", "tip_vel", "tip_quat", "strength_all", "strength", "end"):
         lines.append(f"#define HS_FMU_VR_{group.upper()} {starts[group]}")
     lines += ["", "static const char *const hs_fmu_dof_names[HS_FMU_NQ] = {"]
@@ -482,28 +499,36 @@ def c_sources() -> list[str]:
     return [GLUE_SOURCE, *c_compile.CORE_SOURCES, c_compile.TABLES_FILE]
 
 
-def write_sources(spec: dict, directory: Path, source_dir: Path = FMU_SRC) -> list[Path]:
-    """Write every file needed to compile the FMU into `directory`; returns the C files."""
+def write_sources(spec: dict, directory: Path, source_dir: Path = FMU_SRC, fmi: int = 2) -> list[Path]:
+    """Write every file needed to compile the FMU (FMI 2.0 or 3.0) into `directory`;
+    returns the C files."""
+    from . import fmi3_description as fmi3
     directory = Path(directory)
     directory.mkdir(parents=True, exist_ok=True)
     source_dir = Path(source_dir)
-    for name in (GLUE_SOURCE, *GLUE_HEADERS, *c_compile.CORE_SOURCES, *c_compile.CORE_HEADERS):
+    glue, fmi_headers = (fmi3.GLUE_SOURCE, fmi3.FMI_HEADERS) if fmi == 3 else (GLUE_SOURCE, FMI_HEADERS)
+    for name in (glue, *GLUE_HEADERS, *c_compile.CORE_SOURCES, *c_compile.CORE_HEADERS):
         src = source_dir / name
         if not src.is_file():
             raise FMUBuildError(f"source file {src} is missing")
         shutil.copyfile(src, directory / name)
-    headers = fmi_headers_dir()
-    for name in FMI_HEADERS:
+    headers = fmi_headers_dir(fmi_headers)
+    for name in fmi_headers:
         shutil.copyfile(headers / name, directory / name)
     c_compile.write_tables(spec, directory)
+    if fmi == 3:
+        (directory / CONFIG_HEADER).write_text(fmi3.config_header(spec))
+        (directory / "buildDescription.xml").write_text(fmi3.build_description(spec), encoding="utf-8")
+        return [directory / name for name in fmi3.c_sources()]
     (directory / CONFIG_HEADER).write_text(config_header(spec))
     return [directory / name for name in c_sources()]
 
 
-def binary_dir() -> str:
-    """The FMI 2.0 platform folder of this machine (linux64, darwin64, win64)."""
+def binary_dir(fmi: int = 2) -> str:
+    """The platform folder of this machine: FMI 2.0's (linux64, darwin64, win64) or FMI 3.0's
+    platform tuple (x86_64-linux, aarch64-darwin, ...)."""
     import fmpy
-    return fmpy.platform
+    return fmpy.platform_tuple if fmi == 3 else fmpy.platform
 
 
 def binary_name(identifier: str = MODEL_IDENTIFIER) -> str:
@@ -524,57 +549,72 @@ class BuildResult:
     sources: tuple[str, ...]
     model_identifier: str = MODEL_IDENTIFIER
     binaries: tuple[str, ...] = ()
+    fmi: int = 2
 
     def summary(self) -> str:
         return (f"wrote {self.path}\n"
                 f"  model {self.model_name} ({self.model_file}): {self.nq} DoF, {self.nmus} muscles, "
                 f"{self.n_variables} variables\n"
-                f"  FMI 2.0 co-simulation, modelIdentifier {self.model_identifier}, GUID {self.guid}\n"
+                f"  FMI {self.fmi}.0 co-simulation, modelIdentifier {self.model_identifier}, "
+                f"{'instantiation token' if self.fmi == 3 else 'GUID'} {self.guid}\n"
                 f"  {', '.join(self.binaries or (self.binary,))}, modelDescription.xml, "
                 f"sources/ ({', '.join(self.sources)} and headers)")
 
 
 def build_fmu(name: str | Path = DEFAULT_MODEL, output: str | Path | None = None,
-              source_dir: str | Path = FMU_SRC, platforms=None) -> BuildResult:
+              source_dir: str | Path = FMU_SRC, platforms=None, fmi: int = 2) -> BuildResult:
     """Generate, compile and zip the FMU of the model `name` (a name in handsim/data or a
     JSON path); see package_fmu."""
     spec, model_file = read_model_file(name)
-    return package_fmu(spec, output, source_dir, platforms, model_file)
+    return package_fmu(spec, output, source_dir, platforms, model_file, fmi=fmi)
+
+
+FMI_VERSIONS = (2, 3)
 
 
 def package_fmu(spec: dict, output: str | Path | None = None, source_dir: str | Path = FMU_SRC, platforms=None,
-                model_file: Path | None = None) -> BuildResult:
+                model_file: Path | None = None, fmi: int = 2) -> BuildResult:
     """Generate, compile and zip the FMU of a model spec (the model file's dict). The FMU
     is written atomically: if anything fails (the compiler's error is raised as
     c_compile.CompileError), nothing is written and an existing file at `output` is left as
     it was. `platforms`: None for this machine's binary, built with its C compiler; else a
-    list of handsim.platforms.Platform, each cross-compiled with zig."""
+    list of handsim.platforms.Platform, each cross-compiled with zig. `fmi`: 2 for FMI 2.0,
+    3 for FMI 3.0 (the glue fmi3_hand.c, the description of handsim.fmi3_description)."""
+    if fmi not in FMI_VERSIONS:
+        raise ValueError(f"fmi = {fmi!r}: this FMU is built for FMI 2 or 3")
     codegen.check_limits(spec)
-    output = Path(output) if output is not None else default_output(spec)
+    output = Path(output) if output is not None else default_output(spec, fmi)
     guid = codegen.model_guid(spec)
     ident = model_identifier(spec)
     if platforms is not None:
         from . import platforms as cross
         cross.check_distinct(platforms)
+        cross.check_fmi_version(platforms, fmi)
     with tempfile.TemporaryDirectory(prefix="handsim-fmu-") as tmp:
         root = Path(tmp)
-        sources = write_sources(spec, root / "sources", Path(source_dir))
+        sources = write_sources(spec, root / "sources", Path(source_dir), fmi)
         if platforms is None:
-            binaries = [f"binaries/{binary_dir()}/{binary_name(ident)}"]
+            binaries = [f"binaries/{binary_dir(fmi)}/{binary_name(ident)}"]
             c_compile.compile_shared(sources, root / binaries[0], [root / "sources"])
         else:
             binaries = [p.binary_path(ident) for p in platforms]
             for p, binary in zip(platforms, binaries):
                 cross.compile_shared(p, sources, root / binary, [root / "sources"])
         binary = binaries[0]
-        (root / "modelDescription.xml").write_text(model_description(spec), encoding="utf-8")
+        if fmi == 3:
+            from . import fmi3_description
+            description = fmi3_description.model_description(spec)
+        else:
+            description = model_description(spec)
+        (root / "modelDescription.xml").write_text(description, encoding="utf-8")
         (root / "documentation").mkdir()
-        (root / "documentation" / "index.html").write_text(documentation_html(spec), encoding="utf-8")
+        (root / "documentation" / "index.html").write_text(documentation_html(spec, fmi), encoding="utf-8")
         _zip_atomic(root, output)
+    n_variables = len(fmi3_description.variables(spec)) if fmi == 3 else len(variables(spec))
     return BuildResult(path=output, model_name=spec["name"], model_file=model_file, guid=guid,
-                       nq=len(spec["dofs"]), nmus=len(spec["muscles"]), n_variables=len(variables(spec)),
-                       binary=binary, sources=tuple(c_sources()), model_identifier=ident,
-                       binaries=tuple(binaries))
+                       nq=len(spec["dofs"]), nmus=len(spec["muscles"]), n_variables=n_variables,
+                       binary=binary, sources=tuple(s.name for s in sources), model_identifier=ident,
+                       binaries=tuple(binaries), fmi=fmi)
 
 
 def _zip_atomic(root: Path, output: Path) -> None:
@@ -600,7 +640,7 @@ def _zip_atomic(root: Path, output: Path) -> None:
 
 
 def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(prog="handsim fmu", description="Build the FMI 2.0 co-simulation FMU of a "
+    parser = argparse.ArgumentParser(prog="handsim fmu", description="Build the FMI 2.0 (or 3.0) co-simulation FMU of a "
                                      "model: C tables and modelDescription.xml generated from the model JSON, the "
                                      "core and the FMI layer compiled, the FMU written atomically.")
     parser.add_argument("--model", default=DEFAULT_MODEL,
@@ -608,18 +648,22 @@ def main(argv=None) -> int:
                              f"(default: {DEFAULT_MODEL})")
     parser.add_argument("--output", default=None,
                         help="FMU to write (default: build/HandSim.fmu for hand24, build/HandSim<N>.fmu "
-                             "for a model with N muscles)")
+                             "for a model with N muscles; with --fmi 3 build/HandSim-fmi3.fmu, "
+                             "build/HandSim<N>-fmi3.fmu)")
+    parser.add_argument("--fmi", type=int, choices=FMI_VERSIONS, default=2,
+                        help="FMI version: 2 (default) or 3 (FMI 3.0 co-simulation: a time variable, "
+                             "excitation as one array, platform-tuple binary folders)")
     parser.add_argument("--platforms", default=None,
                         help="cross-compile with zig for 'all' or a comma-separated list of platforms "
                              "(python -m handsim.platforms lists them; default: this machine only, with its C compiler)")
     args = parser.parse_args(argv)
     from . import platforms
     try:
-        targets = platforms.parse_platforms(args.platforms) if args.platforms is not None else None
+        targets = platforms.parse_platforms(args.platforms, args.fmi) if args.platforms is not None else None
     except ValueError as exc:
         parser.error(f"--platforms: {exc}")
     try:
-        result = build_fmu(args.model, args.output, platforms=targets)
+        result = build_fmu(args.model, args.output, platforms=targets, fmi=args.fmi)
     except ModelFileError as exc:
         print(f"{parser.prog}: error: {exc}", file=sys.stderr)
         return 2

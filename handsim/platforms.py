@@ -19,6 +19,10 @@ Choices:
   15.0, which older systems refuse to load). FMI 2.0 has no folder for arm64 macOS (FMI 3's
   ``aarch64-darwin`` has); Apple-silicon Macs run the x86-64 binary in an x86-64 process
   (Rosetta 2). The dylib's install name is ``@rpath/<file>``, not the build folder.
+- FMI 3.0 FMUs (build_fmu.py --fmi 3) use FMI 3.0's platform tuples for every folder
+  (:data:`PLATFORMS3`): x86_64-linux, x86_64-windows, x86_64-darwin, aarch64-darwin (arm64
+  macOS, which FMI 2.0 has no folder for), aarch64-linux and aarch32-linux, with the same zig
+  targets as their FMI 2.0 twins.
 - The flags are the native build's (handsim.compile.CFLAGS), with -ffp-contract=off in
   particular, so no platform fuses multiply-adds and all compute the same numbers.
 """
@@ -71,24 +75,52 @@ PLATFORMS: tuple[Platform, ...] = (
 BY_KEY = {p.key: p for p in PLATFORMS}
 # what --platforms all builds: one binary per folder
 ALL = ("linux64", "win64", "darwin64", "aarch64-linux", "aarch32-linux")
+
+# FMI 3.0: one platform tuple per folder (key = folder); the ARM Linux ones are FMI 2.0's entries
+PLATFORMS3: tuple[Platform, ...] = (
+    Platform("x86_64-linux", "x86_64-linux", "x86_64-linux-gnu.2.17", ".so", "elf", "x86_64",
+             "Linux x86-64, glibc 2.17 or later"),
+    Platform("x86_64-windows", "x86_64-windows", "x86_64-windows-gnu", ".dll", "pe", "x86_64",
+             "Windows 10 or later, x86-64 (MinGW-w64 code on the Universal C Runtime)"),
+    Platform("x86_64-darwin", "x86_64-darwin", "x86_64-macos.11.0", ".dylib", "macho", "x86_64",
+             "macOS 11 or later, x86-64"),
+    Platform("aarch64-darwin", "aarch64-darwin", "aarch64-macos.11.0", ".dylib", "macho", "aarch64",
+             "macOS 11 or later, Apple silicon (arm64)"),
+    BY_KEY["aarch64-linux"],
+    BY_KEY["aarch32-linux"],
+)
+BY_KEY3 = {p.key: p for p in PLATFORMS3}
+ALL3 = tuple(BY_KEY3)
 ZIG_PACKAGE = "ziglang"
 
 
-def parse_platforms(spec: str) -> list[Platform]:
-    """'all' or a comma-separated list of keys of PLATFORMS, in the order given."""
+def parse_platforms(spec: str, fmi: int = 2) -> list[Platform]:
+    """'all' or a comma-separated list of keys of PLATFORMS (FMI 2.0) or PLATFORMS3
+    (FMI 3.0), in the order given."""
+    by_key, everything = (BY_KEY3, ALL3) if fmi == 3 else (BY_KEY, ALL)
     names = [n.strip() for n in str(spec).split(",") if n.strip()]
     if not names:
-        raise ValueError("no platform given (use 'all' or a list such as linux64,win64)")
+        example = "x86_64-linux,x86_64-windows" if fmi == 3 else "linux64,win64"
+        raise ValueError(f"no platform given (use 'all' or a list such as {example})")
     out: list[Platform] = []
     for name in names:
-        keys = ALL if name == "all" else (name,)
+        keys = everything if name == "all" else (name,)
         for key in keys:
-            if key not in BY_KEY:
-                raise ValueError(f"unknown platform {key!r}: choose from all, {', '.join(BY_KEY)}")
-            if BY_KEY[key] not in out:
-                out.append(BY_KEY[key])
+            if key not in by_key:
+                raise ValueError(f"unknown FMI {fmi}.0 platform {key!r}: choose from all, {', '.join(by_key)}")
+            if by_key[key] not in out:
+                out.append(by_key[key])
     check_distinct(out)
     return out
+
+
+def check_fmi_version(platforms, fmi: int) -> None:
+    """Each platform's folder must be one of the FMI version's (an FMI 3.0 FMU has no linux64)."""
+    table = PLATFORMS3 if fmi == 3 else PLATFORMS
+    for p in platforms:
+        if p not in table:
+            raise ValueError(f"platform {p.key} (binaries/{p.folder}) is not an FMI {fmi}.0 platform: choose from "
+                             f"{', '.join(q.key for q in table)}")
 
 
 def check_distinct(platforms) -> None:
@@ -163,10 +195,12 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="python -m handsim.platforms",
                                      description="List the platforms build_fmu.py --platforms builds for.")
     parser.parse_args(argv)
-    print(f"{'platform':16} {'binaries/ folder':17} {'zig target':25} {'file':7} description")
-    for p in PLATFORMS:
-        mark = " (in all)" if p.key in ALL else ""
-        print(f"{p.key:16} {p.folder:17} {p.zig_target:25} {p.suffix:7} {p.description}{mark}")
+    for title, table, everything in (("FMI 2.0", PLATFORMS, ALL), ("FMI 3.0 (--fmi 3)", PLATFORMS3, ALL3)):
+        print(f"{title}\n{'platform':16} {'binaries/ folder':17} {'zig target':25} {'file':7} description")
+        for p in table:
+            mark = " (in all)" if p.key in everything else ""
+            print(f"{p.key:16} {p.folder:17} {p.zig_target:25} {p.suffix:7} {p.description}{mark}")
+        print()
     zig = importlib.util.find_spec(ZIG_PACKAGE) is not None
     print(f"\nzig ({ZIG_PACKAGE}): {'installed' if zig else 'not installed: pip install ' + ZIG_PACKAGE}")
     return 0
