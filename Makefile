@@ -5,8 +5,10 @@ PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed-stamp
 FMU := build/HandSim.fmu
 FMU37 := build/HandSim37.fmu
+FMU3 := build/HandSim-fmi3.fmu
+FMU37_3 := build/HandSim37-fmi3.fmu
 
-.PHONY: install model fmu fmu-all demo test bench paper readme-figures clean
+.PHONY: install model fmu fmu3 fmu-all demo test bench paper readme-figures clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -27,12 +29,24 @@ $(FMU37): $(STAMP) build_fmu.py handsim/*.py handsim/data/hand37.json fmu_src/*.
 
 fmu: $(FMU) $(FMU37)
 
+# the FMI 3.0 co-simulation FMUs of both models (build_fmu.py --fmi 3)
+$(FMU3): $(STAMP) build_fmu.py handsim/*.py handsim/data/hand24.json fmu_src/*.c fmu_src/*.h
+	$(PY) build_fmu.py --fmi 3
+
+$(FMU37_3): $(STAMP) build_fmu.py handsim/*.py handsim/data/hand37.json fmu_src/*.c fmu_src/*.h
+	$(PY) build_fmu.py --fmi 3 --model hand37
+
+fmu3: $(FMU3) $(FMU37_3)
+
 # the release build: both models with binaries for every platform (zig), then checked
 RELEASE := build/release
 fmu-all: $(STAMP)
 	$(PY) build_fmu.py --platforms all --output $(RELEASE)/HandSim.fmu
 	$(PY) build_fmu.py --platforms all --model hand37 --output $(RELEASE)/HandSim37.fmu
-	$(PY) -m handsim.fmu_binaries $(RELEASE)/HandSim.fmu $(RELEASE)/HandSim37.fmu
+	$(PY) build_fmu.py --fmi 3 --platforms all --output $(RELEASE)/HandSim-fmi3.fmu
+	$(PY) build_fmu.py --fmi 3 --platforms all --model hand37 --output $(RELEASE)/HandSim37-fmi3.fmu
+	$(PY) -m handsim.fmu_binaries $(RELEASE)/HandSim.fmu $(RELEASE)/HandSim37.fmu \
+		$(RELEASE)/HandSim-fmi3.fmu $(RELEASE)/HandSim37-fmi3.fmu
 
 demo: $(FMU) $(FMU37)
 	$(PY) -m handsim.viewer

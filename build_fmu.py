@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""`python build_fmu.py [--model NAME] [--output PATH] [--platforms all|LIST]`: the same as `handsim fmu`."""
+"""`python build_fmu.py [--model NAME] [--output PATH] [--platforms all|LIST] [--fmi 3]`: the same as `handsim fmu`."""
 import sys
 
 from handsim.fmu_package import main

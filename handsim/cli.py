@@ -13,7 +13,7 @@ import sys
 # subcommand -> (module whose main(argv) runs it, one-line description)
 JOBS = {
     "derive": ("handsim.derive.__main__", "derive the model JSON from myo-sim (handsim/data/<model>.json)"),
-    "fmu": ("handsim.fmu_package", "build the FMI 2.0 co-simulation FMU of a model"),
+    "fmu": ("handsim.fmu_package", "build the FMI 2.0 (or, with --fmi 3, 3.0) co-simulation FMU of a model"),
     "paper": ("handsim.paper.__main__", "reproduce the paper: figures, tables, report.md, results.json"),
     "bench": ("handsim.bench.cli", "measure the step, the FMU and the peers; print the table"),
     "view": ("handsim.viewer.__main__", "serve the browser viewer on localhost"),

@@ -1,7 +1,8 @@
-"""Build the FMI 2.0 Co-Simulation FMU of a model: ``build/HandSim.fmu``.
+"""Build the FMI 2.0 Co-Simulation FMU of a model: ``build/HandSim.fmu`` (with ``--fmi 3``
+the FMI 3.0 one, ``build/HandSim-fmi3.fmu``, from the same table: handsim.fmi3_description).
 
-    handsim fmu [--model hand37] [--output PATH]      (also python -m handsim.fmu_package,
-                                                       and python build_fmu.py)
+    handsim fmu [--model hand37] [--output PATH] [--fmi 3]   (also python -m handsim.fmu_package,
+                                                              and python build_fmu.py)
 
 From the model JSON this generates the C parameter tables (``hs_tables.c``, by
 :mod:`handsim.codegen`), a small configuration header for the FMI glue
