@@ -107,7 +107,8 @@ def parse_platforms(spec: str, fmi: int = 2) -> list[Platform]:
         keys = everything if name == "all" else (name,)
         for key in keys:
             if key not in by_key:
-                raise ValueError(f"unknown FMI {fmi}.0 platform {key!r}: choose from all, {', '.join(by_key)}")
+                raise ValueError(f"unknown platform {key!r}{' for FMI 3.0' if fmi == 3 else ''}: choose from all, "
+                                 f"{', '.join(by_key)}")
             if by_key[key] not in out:
                 out.append(by_key[key])
     check_distinct(out)

@@ -218,7 +218,7 @@ def test_fmi3_platform_list():
     keys = [p.key for p in platforms.parse_platforms("all", 3)]
     assert keys == ["x86_64-linux", "x86_64-windows", "x86_64-darwin", "aarch64-darwin", "aarch64-linux",
                     "aarch32-linux"]
-    with pytest.raises(ValueError, match="unknown FMI 3.0 platform 'linux64'"):
+    with pytest.raises(ValueError, match="unknown platform 'linux64' for FMI 3.0: choose from all, x86_64-linux"):
         platforms.parse_platforms("linux64", 3)
     with pytest.raises(ValueError, match="not an FMI 3.0 platform"):
         platforms.check_fmi_version(platforms.parse_platforms("linux64"), 3)
