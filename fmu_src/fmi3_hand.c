@@ -160,7 +160,8 @@ static int allowed(hs_fmu3 *f, int call, const char *fn) {
     char list[320] = "";
     size_t len = 0;
     for (int s = 0; s < ST_COUNT; s++) {
-        if (!(mask & ST_BIT(s))) continue;
+        /* FMI 2.0's StepInProgress and StepCanceled have no FMI 3.0 counterpart: not named */
+        if (!(mask & ST_BIT(s)) || s == ST_STEP_IN_PROGRESS || s == ST_STEP_CANCELED) continue;
         len += (size_t)snprintf(list + len, len < sizeof list ? sizeof list - len : 0, "%s%s",
                                 len ? " or " : "", STATE_NAMES[s]);
     }

@@ -17,6 +17,8 @@ import pytest
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi3 import FMU3Slave, fmi3Boolean, fmi3Float64, fmi3LogMessageCallback
 from fmpy.validation import validate_fmu
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from handsim import fmi3_description, fmu_binaries, fmu_package, platforms
 from handsim.excitation import PaperTest
@@ -534,3 +536,108 @@ def test_zig_built_x86_64_linux_binary_gives_the_native_results(release_fmu3, fm
     assert a.dtype == b.dtype and len(a) == len(b) > 300
     for name in a.dtype.names:
         assert np.array_equal(a[name], b[name]), name
+
+
+# ---------------------------------------------------------------------------------
+# the state machine against a model of it
+# ---------------------------------------------------------------------------------
+
+# which calls each state allows (FMI 3.0 co-simulation without Event Mode; "failed": Step Mode
+# after a discarded step): the model the FMU's table is checked against
+ALLOWED = {
+    "enter": {"instantiated"}, "exit": {"init"}, "doStep": {"step"}, "terminate": {"step", "failed"},
+    "get": {"init", "step", "failed", "terminated"}, "force": {"instantiated", "init", "step"},
+    "reset": {"instantiated", "init", "step", "failed", "terminated"},
+    "getState": {"instantiated", "init", "step", "failed", "terminated"},
+    "setState": {"instantiated", "init", "step", "failed", "terminated"},
+}
+NEXT = {"enter": "init", "exit": "step", "terminate": "terminated", "reset": "instantiated"}
+# steps and inputs weighted up: they are what happens between the life-cycle calls
+OPS3 = st.tuples(st.sampled_from(sorted(ALLOWED) + ["doStep", "doStep", "force", "get", "getState", "setState"]),
+                 st.booleans(), st.integers(0, 3))
+
+
+@pytest.fixture(scope="module")
+def fuzz3(fmu3_unzipped):
+    s = Slave3(fmu3_unzipped, name="fuzz3")
+    yield s
+    s.free()
+
+
+@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture,
+                                                                 HealthCheck.too_slow])
+@given(start=st.sampled_from(["instantiated", "init", "step"]), ops=st.lists(OPS3, min_size=4, max_size=25))
+def test_random_call_sequences_follow_the_state_table(fuzz3, start, ops):
+    """Random sequences of life-cycle calls, inputs (a diverging fingertip force among them),
+    steps and FMU states: every call is refused (fmi3Error, with a message naming the state)
+    exactly where the table does not allow it, and a diverged step leads into the discarded
+    state, from which a restored FMU state returns."""
+    s = fuzz3
+    c = s.fmu.component
+    assert s.call("fmi3Reset", c) == OK
+    mode, t, big, saved = "instantiated", 0.0, False, []
+    for op in ("enter", "exit")[:("instantiated", "init", "step").index(start)]:
+        s.fmu.fmi3EnterInitializationMode(c, False, 0.0, 0.0, False, 0.0) if op == "enter" else \
+            s.fmu.fmi3ExitInitializationMode(c)
+        mode = NEXT[op]
+    force_vr = (ctypes.c_uint32 * 1)(s.vr["fingertip_force.index.x"])
+    time_vr = (ctypes.c_uint32 * 1)(s.vr["time"])
+    try:
+        for op, flag, k in ops:
+            n = len(s.messages)
+            if op == "enter":
+                status = s.call("fmi3EnterInitializationMode", c, False, 0.0, 0.0, False, 0.0)
+            elif op == "exit":
+                status = s.call("fmi3ExitInitializationMode", c)
+            elif op == "terminate":
+                status = s.call("fmi3Terminate", c)
+            elif op == "reset":
+                status = s.call("fmi3Reset", c)
+            elif op == "get":
+                out = (ctypes.c_double * 1)()
+                status = s.call("fmi3GetFloat64", c, time_vr, 1, out, 1)
+                assert status != OK or out[0] == t
+            elif op == "force":
+                # before the start, small forces only (the start equilibrium must exist: with 1.5 N on
+                # the index tip Newton's method finds none from the default q0)
+                value = 1e7 if flag and mode == "step" else 0.05 * k
+                status = s.call("fmi3SetFloat64", c, force_vr, 1, (ctypes.c_double * 1)(value), 1)
+            elif op == "doStep":
+                status, event, terminate, early, last = s.do_step(t, 0.05)
+                assert not (event or terminate or early)
+            elif op == "getState":
+                state = s.fmu.getFMUState()
+                saved.append((state, mode, t, big))
+                status = OK
+            else:   # setState
+                if not saved:
+                    continue
+                state, mode_s, t_s, big_s = saved[k % len(saved)]
+                status = s.call("fmi3SetFMUState", c, state)
+            allowed = mode in ALLOWED[op]
+            if not allowed:
+                assert status == ERROR, (op, mode, status)
+                assert len(s.messages) > n and "allowed only when it is" in s.messages[-1][2], (op, mode)
+                continue
+            if op == "doStep":
+                assert status in ((OK, DISCARD) if big else (OK,)), (op, mode, big, status)
+                if status == DISCARD:
+                    mode = "failed"
+                    assert last == t
+                else:
+                    t = t + 0.05       # the FMU's sum: currentCommunicationPoint + communicationStepSize
+                    assert last == t
+                continue
+            assert status == OK, (op, mode, status, s.last())
+            if op in NEXT:
+                mode = NEXT[op]
+            if op == "reset":
+                t, big = 0.0, False
+            if op == "force":
+                big = value == 1e7
+            if op == "setState":
+                mode, t, big = mode_s, t_s, big_s
+    finally:
+        for state, *_ in saved:
+            s.fmu.freeFMUState(state)
+        del s.messages[:]
