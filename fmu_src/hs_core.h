@@ -159,5 +159,7 @@ HS_LOCAL double hs_muscle_contraction(const hs_model *m, hs_data *d, int i, doub
                              double a, int want_derivatives);
 HS_LOCAL double hs_activation_rate(const hs_muscle *mu, double u, double a, double *d_da, double *d_du);
 HS_LOCAL void hs_passive_moments(const hs_model *m, hs_data *d, const double *q, const double *qd);
+HS_LOCAL void hs_element_moments(const hs_model *m, hs_data *d, const double *q);
+HS_LOCAL void hs_element_stiffness(const hs_model *m, const hs_data *d, double *A, int stride, int r0, int c0);
 
 #endif

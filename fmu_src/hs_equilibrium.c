@@ -65,6 +65,7 @@ int hs_static_equilibrium(const hs_model *m, hs_data *d, const double *q_guess, 
             K[j * nq + j] -= d->dtp_dq[j];
             dq[j] = -r[j];
         }
+        hs_element_stiffness(m, d, K, nq, 0, 0);
         for (int i = 0; i < nm; i++) {
             const hs_muscle *mu = &m->muscles[i];
             const hs_musdata *md = &d->mus[i];

@@ -51,6 +51,23 @@ typedef struct {
     double pos[3];  /* tip position in that link's frame (m) */
 } hs_tip;
 
+/* One passive elastic element (a ligament or a band of the extensor apparatus): a
+ * tension-only spring on a path whose length is linear in the angles it crosses,
+ * L(q) = l0 + sum_j dl_dq[j] q[dof[j]] (m; the element's slack length subtracted, so
+ * L > 0 is stretch).  Its tension F(L) is 0 when slack, k L^2 / (2 w) over the onset
+ * width w, k (L - w/2) beyond: continuous with its slope, and exactly zero when slack.
+ * The moments it applies are -dl_dq[j] F (moment arms -dL/dq, as for muscles).  Its
+ * DoFs must lie within one diagonal block of the step's matrix (one digit), or in the
+ * border, so the arrowhead structure holds. */
+typedef struct {
+    int ncross;
+    int dof[HS_MAX_ELEM_CROSS];
+    double dl_dq[HS_MAX_ELEM_CROSS]; /* m/rad */
+    double l0;                       /* m: stretch at q = 0 */
+    double k;                        /* N/m: stiffness when taut */
+    double width;                    /* m: onset width (> 0) */
+} hs_element;
+
 typedef struct {
     const char *name;
     const char *guid;
@@ -67,6 +84,9 @@ typedef struct {
     /* default passive-start posture and solver step, for the FMU */
     const double *q_start;
     double h_default;
+    /* passive elastic elements (none in the plain models) */
+    int nelem;
+    const hs_element *elements;
 } hs_model;
 
 /* Kinematic and dynamic quantities of one link, link coordinates. */
@@ -121,6 +141,8 @@ typedef struct {
     double tau_pas[HS_MAX_DOF], dtp_dq[HS_MAX_DOF], dtp_dqd[HS_MAX_DOF];
     double tau_mus[HS_MAX_DOF];
     double tau_tip[HS_MAX_DOF];
+    double elem_force[HS_MAX_ELEMENTS];  /* tension of each passive element (N) */
+    double elem_dF[HS_MAX_ELEMENTS];     /* its slope dF/dL (N/m) */
     double M[HS_MAX_DOF * HS_MAX_DOF];
     double dID_dq[HS_MAX_DOF * HS_MAX_DOF];
     double dID_dqd[HS_MAX_DOF * HS_MAX_DOF];

@@ -195,4 +195,37 @@ void hs_passive_moments(const hs_model *m, hs_data *d, const double *q, const do
         d->dtp_dq[j] = dq;
         d->dtp_dqd[j] = -J->damping;
     }
+    hs_element_moments(m, d, q);
+}
+
+/* The passive elements' tensions and slopes at q, their moments added to tau_pas (their
+ * stiffness, which couples the DoFs an element crosses, is added by hs_element_stiffness). */
+void hs_element_moments(const hs_model *m, hs_data *d, const double *q) {
+    for (int e = 0; e < m->nelem; e++) {
+        const hs_element *E = &m->elements[e];
+        double L = E->l0;
+        for (int j = 0; j < E->ncross; j++) L += E->dl_dq[j] * q[E->dof[j]];
+        double F = 0.0, dF = 0.0;
+        if (L >= E->width) { F = E->k * (L - 0.5 * E->width); dF = E->k; }
+        else if (L > 0.0) { dF = E->k * L / E->width; F = 0.5 * dF * L; }
+        d->elem_force[e] = F;
+        d->elem_dF[e] = dF;
+        if (F == 0.0) continue;
+        for (int j = 0; j < E->ncross; j++) d->tau_pas[E->dof[j]] -= E->dl_dq[j] * F;
+    }
+}
+
+/* A[(r0 + j) * stride + c0 + k] += d(-tau_elem_j)/dq_k = dl_dq_j dF/dL dl_dq_k for every
+ * element (a multibody row's derivative in q, as the residual has -tau_pas). */
+void hs_element_stiffness(const hs_model *m, const hs_data *d, double *A, int stride, int r0, int c0) {
+    for (int e = 0; e < m->nelem; e++) {
+        const hs_element *E = &m->elements[e];
+        double dF = d->elem_dF[e];
+        if (dF == 0.0) continue;
+        for (int j = 0; j < E->ncross; j++) {
+            double w = dF * E->dl_dq[j];
+            double *row = A + (size_t)(r0 + E->dof[j]) * stride + c0;
+            for (int k = 0; k < E->ncross; k++) row[E->dof[k]] += w * E->dl_dq[k];
+        }
+    }
 }

@@ -13,6 +13,14 @@ int hs_data_init(const hs_model *m, hs_data *d) {
     d->gravity_on = 1;
     for (int i = 0; i < HS_MAX_MUS; i++) d->strength[i] = 1.0;
     if (hs_tree_check(m, d) != 0) return HS_ERR_MODEL;
+    if (m->nelem < 0 || m->nelem > HS_MAX_ELEMENTS || (m->nelem > 0 && !m->elements)) return HS_ERR_MODEL;
+    for (int e = 0; e < m->nelem; e++) {
+        const hs_element *E = &m->elements[e];
+        if (E->ncross < 1 || E->ncross > HS_MAX_ELEM_CROSS) return HS_ERR_MODEL;
+        if (!(E->width > 0.0) || !(E->k >= 0.0) || !hs_all_finite(E->dl_dq, E->ncross) || !isfinite(E->l0))
+            return HS_ERR_MODEL;
+        for (int j = 0; j < E->ncross; j++) if (E->dof[j] < 0 || E->dof[j] >= m->nq) return HS_ERR_MODEL;
+    }
     d->path_max_exp = 1;
     for (int t = 0; t < m->nterm; t++)
         for (int f = 0; f < m->terms[t].nfactor; f++) {
@@ -115,6 +123,7 @@ int hs_jacobians(const hs_model *m, hs_data *d, const double *x, const double *x
             fx[(iqd + j) * nx + iq + j] -= d->dtp_dq[j];
             fx[(iqd + j) * nx + iqd + j] -= d->dtp_dqd[j];
         }
+        hs_element_stiffness(m, d, fx, nx, iqd, iq);
         for (int i = 0; i < nm; i++) {
             const hs_muscle *mu = &m->muscles[i];
             const hs_musdata *md = &d->mus[i];

@@ -60,6 +60,11 @@ int hs_solve_structure(const hs_model *m, hs_data *d) {
         for (int j = 0; j < mu->ncross; j++)
             for (int k = 0; k < mu->ncross; k++) c[mu->dof[j]][mu->dof[k]] = 1;
     }
+    for (int e = 0; e < m->nelem; e++) {
+        const hs_element *E = &m->elements[e];
+        for (int j = 0; j < E->ncross; j++)
+            for (int k = 0; k < E->ncross; k++) c[E->dof[j]][E->dof[k]] = 1;
+    }
     int best_nb = -1, start[HS_MAX_DOF + 1];
     long best = dense_cost(nq) / 2;   /* a structure must at least halve the dense cost */
     for (int nb = 1; nb < nq; nb++) {

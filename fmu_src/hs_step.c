@@ -85,6 +85,7 @@ static int assemble(const hs_model *m, hs_data *d, const double *x, const double
         K[j * nq + j] -= d->dtp_dq[j] + d->dtp_dqd[j] * ih;
         rhs[j] = acc - d->dtp_dqd[j] * qd[j];
     }
+    hs_element_stiffness(m, d, K, nq, 0, 0);
     if (d->tip_forces_on)
         for (int j = 0; j < nq; j++) {
             int lo = dense ? 0 : d->row_lo[j], hi = dense ? nq : d->row_hi[j];

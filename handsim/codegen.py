@@ -100,6 +100,30 @@ def solver_step(spec: dict) -> float:
     return float(spec.get("solver", {}).get("h_default", DEFAULT_SOLVER_H))
 
 
+def passive_elements(spec: dict) -> list[dict]:
+    """The model's passive elastic elements (``passive_elements``: ligaments and the
+    extensor apparatus's bands, handsim.structures) checked for the core: each crosses 1 to
+    MAX_ELEM_CROSS DoFs given by index, with finite path slopes dl_dq (m/rad), l0 (m), a
+    stiffness k >= 0 (N/m) and an onset width > 0 (m)."""
+    elements = spec.get("passive_elements", [])
+    if len(elements) > limits.MAX_ELEMENTS:
+        raise ValueError(f"model has {len(elements)} passive elements; the core handles at most {limits.MAX_ELEMENTS}")
+    nq = len(spec["dofs"])
+    for el in elements:
+        name = el.get("name", "?")
+        dofs, slopes = el.get("dofs", []), el.get("dl_dq", [])
+        if not 1 <= len(dofs) <= limits.MAX_ELEM_CROSS or len(slopes) != len(dofs):
+            raise ValueError(f"passive element {name}: needs 1..{limits.MAX_ELEM_CROSS} DoFs and one dl_dq per DoF")
+        if any(not isinstance(j, int) or not 0 <= j < nq for j in dofs):
+            raise ValueError(f"passive element {name}: DoF indices {dofs} outside 0..{nq - 1}")
+        vals = [*slopes, el.get("l0"), el.get("k"), el.get("width")]
+        if any(not isinstance(v, (int, float)) or not math.isfinite(v) for v in vals):
+            raise ValueError(f"passive element {name}: dl_dq, l0, k and width must be finite numbers")
+        if el["k"] < 0 or el["width"] <= 0:
+            raise ValueError(f"passive element {name}: k = {el['k']} must be >= 0 and width = {el['width']} > 0")
+    return elements
+
+
 def generate_tables(spec: dict, max_mus: int = limits.MAX_MUS) -> str:
     """C source defining the model tables and hs_model_get()."""
     check_limits(spec, max_mus)
@@ -153,6 +177,15 @@ def generate_tables(spec: dict, max_mus: int = limits.MAX_MUS) -> str:
         else:
             out.append("    {%d, %s},  /* %s */" % (int(t["dof"]), _arr(t["pos"]), name))
     out += ["};", "", "static const double Q_START[] = %s;" % _arr(start_posture(spec)), ""]
+    elements = passive_elements(spec)
+    if elements:
+        out += ["static const hs_element ELEMENTS[] = {"]
+        for el in elements:
+            pad = limits.MAX_ELEM_CROSS - len(el["dofs"])
+            out.append("    {%d, {%s}, %s, %s, %s, %s},  /* %s */" % (
+                len(el["dofs"]), ", ".join(map(str, list(el["dofs"]) + [0] * pad)),
+                _arr(list(el["dl_dq"]) + [0.0] * pad), _num(el["l0"]), _num(el["k"]), _num(el["width"]), el["name"]))
+        out += ["};", ""]
     out += [
         "static const hs_model MODEL = {",
         '    "%s", "%s",' % (spec["name"], model_guid(spec)),
@@ -163,6 +196,7 @@ def generate_tables(spec: dict, max_mus: int = limits.MAX_MUS) -> str:
         % tuple(_num(mc[k]) for k in ("W", "A", "g_max", "u_max", "k_rel", "k_lin", "damping")),
         "    %s," % _num(floor_width(spec)),
         "    Q_START, %s," % _num(solver_step(spec)),
+        "    %d, %s," % (len(elements), "ELEMENTS" if elements else "0"),
         "};",
         "",
         "HS_API const hs_model *hs_model_get(void) { return &MODEL; }",

@@ -16,8 +16,11 @@ SIZES = {
     "HS_MAX_FACTORS": (6, "variables in one term of a path polynomial"),
     "HS_MAX_EXP": (6, "largest exponent in a path polynomial"),
     "HS_MAX_HALVINGS": (8, "deepest subdivision of one step the core accepts"),
+    "HS_MAX_ELEMENTS": (64, "passive elastic elements (ligaments, extensor-apparatus bands) of one model"),
+    "HS_MAX_ELEM_CROSS": (3, "DoFs crossed by one passive element"),
 }
-MAX_DOF, MAX_MUS, MAX_CROSS, MAX_FACTORS, MAX_EXP, MAX_HALVINGS = (v for v, _ in SIZES.values())
+MAX_DOF, MAX_MUS, MAX_CROSS, MAX_FACTORS, MAX_EXP, MAX_HALVINGS, MAX_ELEMENTS, MAX_ELEM_CROSS = (
+    v for v, _ in SIZES.values())
 
 # Step subdivision: a step that moves a joint or a contraction state by more than this has
 # left the region one linearisation describes (a tendon going slack, a joint reaching its

@@ -40,6 +40,21 @@ def model_path(name_or_path: str | Path) -> Path:
 
 
 def read_model_file(name_or_path: str | Path) -> tuple[dict, Path]:
+    """A model file's spec and path; a name ``base+structure+...`` (handsim.structures) is the
+    base model's file with those structures added (its path the base's file)."""
+    if isinstance(name_or_path, str) and "+" in name_or_path and not name_or_path.endswith(".json"):
+        from . import structures
+        try:
+            base, parts = structures.split_name(name_or_path)
+        except ValueError as exc:
+            raise ModelFileError(str(exc)) from None
+        spec, path = read_model_file(base)
+        try:
+            spec = structures.variant_spec(spec, parts)
+            codegen.passive_elements(spec)
+        except ValueError as exc:
+            raise ModelFileError(f"model {name_or_path}: {exc}") from None
+        return spec, path
     path = model_path(name_or_path)
     if not path.is_file():
         available = sorted(f.stem for f in DATA_DIR.glob("*.json"))
