@@ -1,0 +1,249 @@
+"""Do passive finger structures make the hand's equilibria stable? The study of the
+model options of :mod:`handsim.structures` (oblique retinacular ligaments, volar plates
+and MCP collaterals, extensor hood force sharing): the paper's 8 equilibria (postures A,
+B, C, L at min and max effort, :mod:`handsim.equilibrium`) re-solved for hand24 and
+hand37 with each structure alone and all combined, their linearised stability (MRE,
+unstable count, the most unstable mode's dominant DoFs) and posture error; the combined
+structures' stiffness swept; and in the time domain a 0.5 N, 50 ms fingertip pulse at
+each equilibrium (does the hand come back within 1 deg, and when).
+
+``python -m handsim.paper.stabilisers [--out DIR] [--quick]`` writes ``stabilisers.json``,
+``stabilisers.md`` (the report section, generated from the numbers) and plots."""
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+
+from .. import structures
+from ..atomic_file import write_text as write_text_atomic
+from ..equilibrium import EFFORTS, all_equilibria, single_threaded_blas
+from ..linearize import linearize, stability
+from ..model import Model, load_model
+from .experiments import unstable_modes
+
+BASES = ("hand24", "hand37")
+VARIANTS = ((), ("orl",), ("ligaments",), ("extensor",), ("orl", "ligaments", "extensor"))
+STIFFNESS_SCALES = (0.25, 4.0, 16.0)     # x the data file's 20 N/mm, for all structures on
+PULSE_N, PULSE_S, SETTLE_S, H = 0.5, 0.05, 1.5, 3e-3
+RETURN_DEG = 1.0
+
+
+def _label(parts) -> str:
+    return "+".join(parts) if parts else "plain"
+
+
+def equilibria_rows(model: Model, progress=None) -> dict:
+    """{posture/effort: row} with the stability of each equilibrium."""
+    eqs = all_equilibria(model, progress=progress)
+    rows = {}
+    for p, by_effort in eqs.items():
+        for e in EFFORTS:
+            eq = by_effort[e]
+            A = linearize(model, eq.x, eq.u)
+            st = stability(A, model)
+            modes = unstable_modes(model, A)
+            rows[f"{p}/{e}"] = {
+                "mre": st.mre, "n_unstable": st.n_unstable,
+                "time_constant_s": (1.0 / st.mre) if st.mre > 0 else None,
+                "mode_dofs": modes[0]["dominant_dofs"] if modes else [],
+                "mode_group": modes[0]["group"] if modes else None,
+                "posture_error_max_deg": eq.posture_error_max_deg,
+                "posture_error_rms_deg": eq.posture_error_rms_deg,
+                "residual": eq.residual, "_x": eq.x, "_u": eq.u,
+            }
+    return rows
+
+
+def pulse_direction(model: Model, q) -> np.ndarray:
+    """Unit base-frame direction pushing the index tip into extension: against its
+    velocity when the index MCP, PIP and DIP flex together."""
+    qd = np.zeros(model.nq)
+    for n in ("mcp2_flexion", "pm2_flexion", "md2_flexion"):
+        qd[model.dof_names.index(n)] = 1.0
+    _, vel, _ = model.fingertip_kinematics(q, qd)
+    v = np.asarray(vel)[1]
+    return -v / np.linalg.norm(v)
+
+
+def pulse_response(model: Model, x0, u) -> dict:
+    """0.5 N for 50 ms on the index tip from the equilibrium x0 (excitations u held), then
+    SETTLE_S free: the largest angle excursion, the final one, and the time from the
+    pulse's end until every angle stays within RETURN_DEG of the equilibrium."""
+    n_pulse, n = int(round(PULSE_S / H)), int(round((PULSE_S + SETTLE_S) / H))
+    q0 = np.asarray(x0[: model.nq])
+    force = PULSE_N * pulse_direction(model, q0)
+    x, xdot = np.array(x0, float), np.zeros(model.nx)
+    dev = np.zeros(n)
+    failed = None
+    try:
+        for k in range(n):
+            model.set_tip_force("index", force if k < n_pulse else np.zeros(3))
+            x, xdot = model.step(x, xdot, u, u, H)
+            dev[k] = np.degrees(np.abs(x[: model.nq] - q0).max())
+    except Exception as exc:       # a diverged step is a result: the hand did not hold
+        failed = str(exc)
+        dev = dev[:k]
+    finally:
+        model.set_tip_force("index", np.zeros(3))
+    after = dev[n_pulse:]
+    outside = np.flatnonzero(after > RETURN_DEG)
+    returned = failed is None and (len(outside) == 0 or outside[-1] < len(after) - 1)
+    t_ret = None
+    if returned:
+        t_ret = 0.0 if len(outside) == 0 else float((outside[-1] + 1) * H)
+    return {"peak_deg": float(dev.max()) if len(dev) else None, "final_deg": float(dev[-1]) if len(dev) else None,
+            "returned": bool(returned and dev[-1] <= RETURN_DEG), "return_time_s": t_ret, "failed": failed}
+
+
+def run(quick: bool = False, progress: bool = True) -> dict:
+    from tqdm import tqdm
+    jobs = [(b, v, 1.0) for b in BASES for v in VARIANTS]
+    if not quick:
+        jobs += [(b, VARIANTS[-1], s) for b in BASES for s in STIFFNESS_SCALES]
+    out = {"variants": {}, "pulse": {"force_N": PULSE_N, "duration_s": PULSE_S, "settle_s": SETTLE_S, "h_s": H,
+                                     "return_deg": RETURN_DEG, "tip": "index"},
+           "stiffness_scales": list(STIFFNESS_SCALES), "structures_data": structures.data()}
+    bar = tqdm(jobs, desc="stabilisers", disable=not progress)
+    with single_threaded_blas():
+        for base, parts, scale in bar:
+            name = structures.variant_name(base, parts)
+            bar.set_postfix_str(f"{name} k x{scale:g}")
+            model = load_model(name)
+            if scale != 1.0:
+                model = Model(structures.with_stiffness_scale(model.spec, scale))
+            t0 = time.perf_counter()
+            rows = equilibria_rows(model)
+            for r in rows.values():
+                r["pulse"] = pulse_response(model, r["_x"], r["_u"])
+            key = f"{name}@k{scale:g}" if scale != 1.0 else name
+            out["variants"][key] = {"base": base, "structures": list(parts), "stiffness_scale": scale,
+                                    "wall_s": time.perf_counter() - t0,
+                                    "rows": {k: {kk: vv for kk, vv in r.items() if not kk.startswith("_")}
+                                             for k, r in rows.items()}}
+    return out
+
+
+# --- the report section ---------------------------------------------------------------------------
+def summary(v: dict) -> dict:
+    rows = v["rows"].values()
+    unstable = [r for r in rows if r["n_unstable"] > 0]
+    slowest = min((r for r in unstable), key=lambda r: r["mre"], default=None)
+    fastest = max(rows, key=lambda r: r["mre"])
+    return {"n_stable": sum(r["n_unstable"] == 0 for r in rows), "n": len(v["rows"]),
+            "mre_max": fastest["mre"], "mre_median": float(np.median([r["mre"] for r in rows])),
+            "tau_min_s": (1 / fastest["mre"]) if fastest["mre"] > 0 else None,
+            "slowest_unstable_tau_s": (1 / slowest["mre"]) if slowest else None,
+            "n_returned": sum(bool(r["pulse"]["returned"]) for r in rows),
+            "err_max_deg": max(r["posture_error_max_deg"] for r in rows)}
+
+
+def _dofs(r) -> str:
+    return ", ".join(f"{d} {s:.2f}" for d, s in r["mode_dofs"][:2]) or "-"
+
+
+def report(res: dict) -> str:
+    L = ["## Passive finger structures and stability", "",
+         "Generated by `python -m handsim.paper.stabilisers` from its results (`stabilisers.json`). "
+         "The 8 equilibria (postures A, B, C, L at min and max effort) re-solved for each model variant "
+         "(`load_model('hand24+orl+ligaments+extensor')`; structures and sources in "
+         "`handsim/data/structures.json`). MRE: largest real part of the linearised system's eigenvalues (1/s); "
+         f"pulse: {res['pulse']['force_N']} N for {res['pulse']['duration_s'] * 1e3:.0f} ms on the index tip, "
+         f"pushing it into extension, excitations held; returned: every angle back within "
+         f"{res['pulse']['return_deg']} deg of the equilibrium by the end of {res['pulse']['settle_s']} s.", "",
+         "| variant | k scale | stable | MRE max (1/s) | MRE median | slowest instability tau (s) | pulse returned | max posture error (deg) |",
+         "|---|---|---|---|---|---|---|---|"]
+    for key, v in res["variants"].items():
+        s = summary(v)
+        tau = f"{s['slowest_unstable_tau_s']:.2f}" if s["slowest_unstable_tau_s"] else "-"
+        L.append(f"| {structures.variant_name(v['base'], v['structures'])} | {v['stiffness_scale']:g} | "
+                 f"{s['n_stable']}/{s['n']} | {s['mre_max']:.2f} | {s['mre_median']:.2f} | {tau} | "
+                 f"{s['n_returned']}/{s['n']} | {s['err_max_deg']:.1f} |")
+    L += ["", "Per equilibrium (MRE 1/s, unstable eigenvalues, the most unstable mode's two largest DoF shares):", ""]
+    cells = list(next(iter(res["variants"].values()))["rows"])
+    L += ["| variant | " + " | ".join(cells) + " |", "|---|" + "---|" * len(cells)]
+    for key, v in res["variants"].items():
+        L.append(f"| {key} | " + " | ".join(f"{v['rows'][c]['mre']:.2f} ({v['rows'][c]['n_unstable']}; {_dofs(v['rows'][c])})"
+                                           for c in cells) + " |")
+    L += ["", *findings(res), ""]
+    return "\n".join(L)
+
+
+def findings(res: dict) -> list[str]:
+    """Sentences chosen by the numbers."""
+    out = []
+    for base in BASES:
+        plain = res["variants"].get(base)
+        full = res["variants"].get(structures.variant_name(base, VARIANTS[-1]))
+        if not plain or not full:
+            continue
+        sp, sf = summary(plain), summary(full)
+        verb = "makes" if sf["n_stable"] == sf["n"] else "does not make"
+        out.append(f"- {base}: all structures together {verb} every equilibrium stable: {sf['n_stable']} of {sf['n']} "
+                   f"stable (plain {sp['n_stable']}), MRE max {sf['mre_max']:.2f} 1/s (plain {sp['mre_max']:.2f}).")
+        if sf["slowest_unstable_tau_s"]:
+            worst = max(full["rows"].items(), key=lambda kv: kv[1]["mre"])
+            out.append(f"  Fastest remaining instability at {worst[0]}: tau {1 / worst[1]['mre']:.2f} s, "
+                       f"mode on {_dofs(worst[1])} ({worst[1]['mode_group']}); the 2 s target is "
+                       f"{'met' if 1 / worst[1]['mre'] >= 2 else 'missed'}.")
+        for parts in VARIANTS[1:-1]:
+            v = res["variants"].get(structures.variant_name(base, parts))
+            if v:
+                s = summary(v)
+                lower = sum(v["rows"][c]["mre"] < plain["rows"][c]["mre"] - 1e-9 for c in plain["rows"])
+                out.append(f"  {_label(parts)} alone: {s['n_stable']}/{s['n']} stable, MRE lower than plain at "
+                           f"{lower} of {s['n']} equilibria, MRE max {s['mre_max']:.2f} 1/s.")
+    return out
+
+
+def plot(res: dict, path: Path) -> None:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, axes = plt.subplots(1, len(BASES), figsize=(12, 4.5), sharey=True)
+    for ax, base in zip(np.atleast_1d(axes), BASES):
+        keys = [k for k, v in res["variants"].items() if v["base"] == base]
+        cells = list(res["variants"][keys[0]]["rows"])
+        w = 0.8 / len(keys)
+        for i, k in enumerate(keys):
+            vals = [res["variants"][k]["rows"][c]["mre"] for c in cells]
+            ax.bar(np.arange(len(cells)) + i * w, vals, w, label=k.replace(base, "") or "plain")
+        ax.axhline(0, color="k", lw=0.8)
+        ax.set_xticks(np.arange(len(cells)) + 0.4 - w / 2, cells, rotation=45)
+        ax.set_title(base)
+        ax.set_ylabel("MRE (1/s)")
+        ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def _jsonable(o):
+    if isinstance(o, dict):
+        return {k: _jsonable(v) for k, v in o.items()}
+    if isinstance(o, (list, tuple)):
+        return [_jsonable(v) for v in o]
+    if isinstance(o, (np.floating, np.integer)):
+        return o.item()
+    return o
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--out", type=Path, default=Path("results/stabilisers"))
+    ap.add_argument("--quick", action="store_true", help="no stiffness sweep")
+    args = ap.parse_args(argv)
+    args.out.mkdir(parents=True, exist_ok=True)
+    res = run(quick=args.quick)
+    write_text_atomic(args.out / "stabilisers.json", json.dumps(_jsonable(res), indent=1))
+    write_text_atomic(args.out / "stabilisers.md", report(res))
+    plot(res, args.out / "stabilisers_mre.png")
+    print(report(res))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
