@@ -32,6 +32,8 @@ def main(argv=None) -> int:
     ap.add_argument("--no-intrinsic", action="store_true",
                     help="leave out the comparison of hand24 with hand37 (report section 6)")
     ap.add_argument("--no-progress", action="store_true", help="no progress bars")
+    ap.add_argument("--stabilisers", action="store_true",
+                    help="also the study of passive finger structures and stretch reflexes (sections 8, 9; tens of minutes)")
     ap.add_argument("--opensim", action="store_true",
                     help="also run the paper's test in OpenSim on the exported model beside handsim (report section 7; "
                          "about 3-15 minutes, with --quick about a minute; needs handsim[opensim])")
@@ -40,7 +42,8 @@ def main(argv=None) -> int:
     try:
         res = run(args.out, quick=args.quick, model_name=args.model, postures=args.postures, fmu=args.fmu,
                   progress=not args.no_progress, equilibrium_cache="recompute" if args.recompute else None,
-                  parts=args.parts, intrinsic_study=not args.no_intrinsic, opensim=args.opensim)
+                  parts=args.parts, intrinsic_study=not args.no_intrinsic, opensim=args.opensim,
+                  stabilisers=args.stabilisers)
     except PaperError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2

@@ -416,8 +416,21 @@ def opensim_section(res: dict) -> str:
     return "\n".join(text) + "\n"
 
 
+def stabilisers_section(res: dict) -> str:
+    """Sections 8 and 9: passive finger structures and stretch reflexes (run with --stabilisers)."""
+    if "stabilisers" not in res:
+        return ""
+    from . import reflex, stabilisers
+    text = stabilisers.report(res["stabilisers"]).replace("## Passive", "## 8. Passive", 1)
+    text += "\n![MRE per equilibrium and variant](stabilisers_mre.png)\n\n"
+    if "reflex" in res:
+        text += reflex.report(res["reflex"]).replace("## Stretch", "## 9. Stretch", 1)
+        text += "\n![MRE against reflex gain and delay](reflex_mre.png)\n"
+    return text
+
+
 def write_report(res: dict, figs: dict, findings: list) -> str:
     parts = [header(res), summary(res), simulation_section(res, figs), sweep_section(res, figs), posture_section(res, figs),
              stability_section(res, figs), findings_section(findings), intrinsic_section(res, figs), opensim_section(res),
-             differences(res)]
+             stabilisers_section(res), differences(res)]
     return "\n".join(p for p in parts if p) + "\n"

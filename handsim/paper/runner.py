@@ -152,7 +152,7 @@ def _postures_info(model, names) -> dict:
 
 def run(out: str | Path, quick: bool = False, model_name: str = "hand24", postures=None, fmu=None,
         progress: bool = True, equilibrium_cache=None, sweep_options: dict | None = None,
-        parts=PARTS, intrinsic_study: bool = True, opensim: bool = False) -> dict:
+        parts=PARTS, intrinsic_study: bool = True, opensim: bool = False, stabilisers: bool = False) -> dict:
     """Every experiment of the paper on the model `model_name` (a name in handsim/data or a JSON
     path); returns the results dict (as written to results.json).
 
@@ -164,7 +164,9 @@ def run(out: str | Path, quick: bool = False, model_name: str = "hand24", postur
     "simulation", "sweep" and "equilibria" (with the stability analysis) to run;
     intrinsic_study: with the equilibria, also the other model's of hand24 and hand37
     (when the run's model is one of them and the other exists) and the comparison
-    (:mod:`handsim.paper.intrinsic`, report section 6)."""
+    (:mod:`handsim.paper.intrinsic`, report section 6); stabilisers: also the study of the
+    passive finger structures and of stretch reflexes (:mod:`handsim.paper.stabilisers`,
+    :mod:`handsim.paper.reflex`, report sections 8 and 9; tens of minutes)."""
     t_start = time.perf_counter()
     out = Path(out)
     try:
@@ -195,6 +197,11 @@ def run(out: str | Path, quick: bool = False, model_name: str = "hand24", postur
                            tmp, sweep_options or {}, parts, intrinsic_study)
             if opensim:
                 res["opensim_peer"] = _opensim_peer(model_name, quick, progress)
+            if stabilisers:
+                from . import reflex as reflex_study
+                from . import stabilisers as stab_study
+                res["stabilisers"] = stab_study.full_run(tmp, quick=quick, progress=progress)
+                res["reflex"] = reflex_study.full_run(tmp, progress=progress)
         res["durations_s"]["total"] = time.perf_counter() - t_start
         _write_outputs(res, tmp)
         _swap_into_place(tmp, out)

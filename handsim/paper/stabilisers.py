@@ -20,7 +20,7 @@ import numpy as np
 
 from .. import structures
 from ..atomic_file import write_text as write_text_atomic
-from ..equilibrium import EFFORTS, all_equilibria, single_threaded_blas
+from ..equilibrium import EFFORTS, cached_equilibria, single_threaded_blas
 from ..linearize import linearize, stability
 from ..model import Model, load_model
 from .experiments import unstable_modes
@@ -38,7 +38,7 @@ def _label(parts) -> str:
 
 def equilibria_rows(model: Model, progress=None) -> dict:
     """{posture/effort: row} with the stability of each equilibrium."""
-    eqs = all_equilibria(model, progress=progress)
+    eqs = cached_equilibria(model, progress=progress)
     rows = {}
     for p, by_effort in eqs.items():
         for e in EFFORTS:
@@ -127,6 +127,43 @@ def run(quick: bool = False, progress: bool = True) -> dict:
     return out
 
 
+# --- cost and step size --------------------------------------------------------------------------
+def step_cost(names=("hand24", "hand24+orl+ligaments+extensor", "hand37", "hand37+orl+ligaments+extensor"),
+              repetitions: int = 9) -> dict:
+    """Median CPU time of one step at h = 3 ms (the benchmark's C program, handsim.bench.core)."""
+    from ..bench import core
+    out = {}
+    for n in names:
+        exe = core.bench_program(load_model(n).spec)
+        raw = core.rounds({"h3ms": 3e-3}, repetitions, lambda h, k: core.run_program(exe, h, k))
+        out[n] = core.step_figures(raw["h3ms"])["step_us"]["median"]
+    return out
+
+
+def largest_stable_h(name: str, steps_ms=(3, 4, 5, 6, 7, 8, 9, 10)) -> dict:
+    """The paper's test with the plain fixed step (no subdivision) at each h: does every
+    step succeed and the state stay finite? Returns {h_ms: ok} and the largest h up to
+    which all succeed."""
+    from ..excitation import PaperTest
+    from ..simulate import simulate
+    model = load_model(name)
+    exc = PaperTest(model.nmus)
+    ok = {}
+    for h_ms in steps_ms:
+        h = h_ms * 1e-3
+        try:
+            _, xs = simulate(model, exc, int(exc.duration / h) * h, h)
+            ok[h_ms] = bool(np.all(np.isfinite(xs)))
+        except Exception:          # the core refused a step (diverged): not stable at this h
+            ok[h_ms] = False
+    best = None
+    for h_ms in steps_ms:
+        if not ok[h_ms]:
+            break
+        best = h_ms
+    return {"ok": ok, "largest_ms": best}
+
+
 # --- the report section ---------------------------------------------------------------------------
 def summary(v: dict) -> dict:
     rows = v["rows"].values()
@@ -169,6 +206,21 @@ def report(res: dict) -> str:
         L.append(f"| {key} | " + " | ".join(f"{v['rows'][c]['mre']:.2f} ({v['rows'][c]['n_unstable']}; {_dofs(v['rows'][c])})"
                                            for c in cells) + " |")
     L += ["", *findings(res), ""]
+    if "step_cost_us" in res:
+        c = res["step_cost_us"]
+        L += ["Step cost at h = 3 ms (median CPU us per step, `handsim.bench.core`'s program; "
+              "measured on a shared machine, ratios are indicative):", ""]
+        for base in BASES:
+            full = structures.variant_name(base, VARIANTS[-1])
+            if base in c and full in c:
+                L.append(f"- {base}: {c[base]:.1f} us plain, {c[full]:.1f} us with every structure "
+                         f"({c[full] / c[base]:.2f}x; target <= 1.3x).")
+        L.append("")
+    if "largest_stable_h" in res:
+        for n, v in res["largest_stable_h"].items():
+            L.append(f"- {n}: the paper's test with the plain fixed step succeeds at every h up to "
+                     f"{v['largest_ms']} ms of those tried ({', '.join(f'{k} ms ' + ('ok' if o else 'diverged') for k, o in v['ok'].items())}).")
+        L.append("")
     return "\n".join(L)
 
 
@@ -231,16 +283,29 @@ def _jsonable(o):
     return o
 
 
+FULL = ("hand24", "hand24+orl+ligaments+extensor", "hand37", "hand37+orl+ligaments+extensor")
+
+
+def full_run(out: Path, quick: bool = False, progress: bool = True) -> dict:
+    """The study, its cost and step-size checks (not with quick), and its plot in `out`;
+    returns the results (JSON-ready)."""
+    res = run(quick=quick, progress=progress)
+    if not quick:
+        res["step_cost_us"] = step_cost()
+        res["largest_stable_h"] = {n: largest_stable_h(n) for n in FULL}
+    plot(res, Path(out) / "stabilisers_mre.png")
+    return _jsonable(res)
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", type=Path, default=Path("results/stabilisers"))
-    ap.add_argument("--quick", action="store_true", help="no stiffness sweep")
+    ap.add_argument("--quick", action="store_true", help="no stiffness sweep, cost or step-size checks")
     args = ap.parse_args(argv)
     args.out.mkdir(parents=True, exist_ok=True)
-    res = run(quick=args.quick)
-    write_text_atomic(args.out / "stabilisers.json", json.dumps(_jsonable(res), indent=1))
+    res = full_run(args.out, args.quick)
+    write_text_atomic(args.out / "stabilisers.json", json.dumps(res, indent=1))
     write_text_atomic(args.out / "stabilisers.md", report(res))
-    plot(res, args.out / "stabilisers_mre.png")
     print(report(res))
     return 0
 
