@@ -116,10 +116,12 @@ def fmi_headers_dir() -> Path:
 
 
 def model_identifier(spec: dict) -> str:
-    """HandSim for hand24, HandSim<number of muscles> otherwise."""
-    if spec["name"] == DEFAULT_MODEL:
-        return MODEL_IDENTIFIER
-    return f"{MODEL_IDENTIFIER}{len(spec['muscles'])}"
+    """HandSim for hand24, HandSim<number of muscles> otherwise; a variant with passive
+    structures (handsim.structures) appends them: HandSim_orl_ligaments, HandSim37_orl."""
+    parts = [k for k in spec.get("structures", {}) if k not in ("base", "data")]
+    base = spec.get("structures", {}).get("base", spec["name"])
+    ident = MODEL_IDENTIFIER if base == DEFAULT_MODEL else f"{MODEL_IDENTIFIER}{len(spec['muscles'])}"
+    return "_".join([ident, *parts])
 
 
 def default_output(spec: dict) -> Path:

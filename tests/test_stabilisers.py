@@ -179,3 +179,18 @@ def test_stepper_follows_the_reference_with_every_structure(full24):
     xr, _ = reference_simulate(full24, exc, t, rtol=1e-8)
     err = rms_angle_error_deg(full24, xs, xr)
     assert err <= 0.3, err
+
+
+@pytest.mark.slow
+def test_variant_fmu_validates_and_runs(tmp_path):
+    """The FMU of a variant: its own identifier, a valid model description, and a short
+    run through fmpy that starts from its passive equilibrium."""
+    import fmpy
+
+    from handsim import fmu_package
+    res = fmu_package.build_fmu("hand24" + ALL, tmp_path / "variant.fmu")
+    assert res.model_name == "hand24" + ALL
+    assert fmpy.read_model_description(str(res.path), validate=True).coSimulation.modelIdentifier \
+        == "HandSim_orl_ligaments_extensor"
+    out = fmpy.simulate_fmu(str(res.path), stop_time=0.2, output_interval=0.01)
+    assert np.all(np.isfinite(out["q.md2_flexion"])) and len(out) > 10
