@@ -127,16 +127,19 @@ def report(results: list[dict]) -> str:
          f"{VELOCITY_RATIO_S} s x g_l where velocity is used; filter reference T_ref = {T_REF_S} s. "
          "Gains in excitation per optimal fibre length (g_l = 1: a 10 % fibre stretch adds 0.1 excitation). "
          "The reflex is analysed in this linear form only; the core does not carry reflex states.", "",
-         "| model | reference | signal | delay (ms) | min over gains of max MRE (1/s) | at gain | smallest gain, all 8 stable |",
-         "|---|---|---|---|---|---|---|"]
+         "| model | reference | signal | delay (ms) | min over gains of max MRE (1/s) | at gain | most equilibria stable (at gain) | smallest gain, all 8 stable |",
+         "|---|---|---|---|---|---|---|---|"]
     for res in results:
         for key, rows in res["curves"].items():
             ref, kind, d = key.split("|")
             worst = [max(r.values()) for r in rows]
             k = int(np.argmin(worst))
             g0, _ = smallest_stabilising(res, key)
+            nst = [sum(v < 0 for v in r.values()) for r in rows]
+            b = int(np.argmax(nst))
             L.append(f"| {res['model']} | {ref} | {kind} | {float(d) * 1e3:g} | {worst[k]:.2f} | {res['gains'][k]:g} | "
-                     f"{'%g' % g0 if g0 else 'none'} |")
+                     f"{nst[b]}/{len(rows[b])}" + (f" ({res['gains'][b]:g})" if nst[b] else "") +
+                     f" | {'%g' % g0 if g0 else 'none'} |")
     L += [""]
     for res in results:
         key = f"equilibrium|length+velocity|{DELAY_PHYSIOLOGICAL_S:g}"
@@ -187,10 +190,14 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", type=Path, default=Path("results/reflex"))
     ap.add_argument("--models", nargs="+", default=["hand24", "hand37"])
+    ap.add_argument("--report-only", action="store_true", help="rewrite reflex.md from the existing reflex.json")
     args = ap.parse_args(argv)
     args.out.mkdir(parents=True, exist_ok=True)
-    results = full_run(args.out, args.models)
-    write_text(args.out / "reflex.json", json.dumps(results, indent=1))
+    if args.report_only:
+        results = json.loads((args.out / "reflex.json").read_text())
+    else:
+        results = full_run(args.out, args.models)
+        write_text(args.out / "reflex.json", json.dumps(results, indent=1))
     write_text(args.out / "reflex.md", report(results))
     print(report(results))
     return 0

@@ -301,10 +301,14 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", type=Path, default=Path("results/stabilisers"))
     ap.add_argument("--quick", action="store_true", help="no stiffness sweep, cost or step-size checks")
+    ap.add_argument("--report-only", action="store_true", help="rewrite stabilisers.md from the existing stabilisers.json")
     args = ap.parse_args(argv)
     args.out.mkdir(parents=True, exist_ok=True)
-    res = full_run(args.out, args.quick)
-    write_text_atomic(args.out / "stabilisers.json", json.dumps(res, indent=1))
+    if args.report_only:
+        res = json.loads((args.out / "stabilisers.json").read_text())
+    else:
+        res = full_run(args.out, args.quick)
+        write_text_atomic(args.out / "stabilisers.json", json.dumps(res, indent=1))
     write_text_atomic(args.out / "stabilisers.md", report(res))
     print(report(res))
     return 0
