@@ -175,7 +175,9 @@ def plot(results: list[dict], path: Path) -> None:
             ax.set_title(f"{res['model']}: {kind} feedback")
             ax.legend(fontsize=7)
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
+    from ..atomic_file import atomic_path
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=120, format="png")
     plt.close(fig)
 
 

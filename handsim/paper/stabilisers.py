@@ -269,7 +269,9 @@ def plot(res: dict, path: Path) -> None:
         ax.set_ylabel("MRE (1/s)")
         ax.legend(fontsize=7)
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
+    from ..atomic_file import atomic_path
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=120, format="png")
     plt.close(fig)
 
 
