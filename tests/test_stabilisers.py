@@ -179,6 +179,13 @@ def test_stepper_follows_the_reference_with_every_structure(full24):
     xr, _ = reference_simulate(full24, exc, t, rtol=1e-8)
     err = rms_angle_error_deg(full24, xs, xr)
     assert err <= 0.3, err
+    # and the test still does what it did: the fingers close to a fist while excited and
+    # open again after (the passive start is flexed; the ORL only limits DIP past 0.7 PIP)
+    names = full24.dof_names
+    fingers = [names.index(f"{j}{n}_flexion") for n in (2, 3, 4, 5) for j in ("mcp", "pm")]
+    k = np.searchsorted(t, 1.0)
+    assert np.all(xs[k, fingers] > np.radians(80)), np.degrees(xs[k, fingers])
+    assert np.all(xs[k, fingers] - xs[-1, fingers] > np.radians(20)), np.degrees(xs[k, fingers] - xs[-1, fingers])
 
 
 @pytest.mark.slow
