@@ -241,6 +241,10 @@ def findings(res: dict) -> list[str]:
             out.append(f"  Fastest remaining instability at {worst[0]}: tau {1 / worst[1]['mre']:.2f} s, "
                        f"mode on {_dofs(worst[1])} ({worst[1]['mode_group']}); the 2 s target is "
                        f"{'met' if 1 / worst[1]['mre'] >= 2 else 'missed'}.")
+        def dip_led(v):
+            return sum(bool(r["mode_dofs"]) and r["mode_dofs"][0][0].startswith("md") for r in v["rows"].values())
+        out.append(f"  Equilibria whose most unstable mode is led by a finger DIP: {dip_led(plain)} of {sp['n']} plain, "
+                   f"{dip_led(full)} with every structure.")
         for parts in VARIANTS[1:-1]:
             v = res["variants"].get(structures.variant_name(base, parts))
             if v:
