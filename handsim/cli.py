@@ -32,6 +32,7 @@ JOBS = {
     "check-fmu": ("handsim.fmu_binaries", "check an FMU's binaries: format, exports, oldest OS, fmpy's validator"),
     "cross-check": ("handsim.cross_check", "the paper's test through the ARM builds under qemu-user"),
     "controller-fmu": ("handsim.controller_fmu", "build the PD posture controller FMU (HandPD.fmu) for a posture"),
+    "sensitivity": ("handsim.sensitivity.__main__", "global sensitivity of the equilibria's stability (Dask, SALib)"),
     "ssp-example": ("handsim.ssp_example", "HandSim + HandPD as an SSP system, run in ecos and fmpy, compared"),
 }
 

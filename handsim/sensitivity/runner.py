@@ -18,12 +18,13 @@ import time
 import traceback
 
 import numpy as np
+from distributed import WorkerPlugin
 
 BLAS_ENV = {v: "1" for v in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS",
                              "VECLIB_MAXIMUM_THREADS", "NUMEXPR_NUM_THREADS")}
 
 
-class PinBlas:
+class PinBlas(WorkerPlugin):
     """Worker plugin: one BLAS thread in the worker process (threadpoolctl, where installed)."""
 
     name = "handsim-pin-blas"
@@ -37,8 +38,6 @@ class PinBlas:
             return
         self._limits = threadpool_limits(1)     # kept: the limit holds while the object lives
 
-    def teardown(self, worker=None):
-        pass
 
 
 def blas_threads() -> dict:
