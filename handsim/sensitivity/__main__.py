@@ -31,7 +31,7 @@ def main(argv=None) -> int:
                     help="search every equilibrium afresh per sample (both phases) instead of keeping the "
                          "baseline excitations: about a thousand times the cost")
     ap.add_argument("--inject-failure", type=int, action="append", default=[], metavar="INDEX",
-                    help="make Morris sample INDEX fail (checks that a failure is recorded and the study goes on)")
+                    help="make sample INDEX of each design fail (checks that a failure is recorded and the study goes on)")
     ap.add_argument("--no-progress", action="store_true")
     args = ap.parse_args(argv)
     if args.workers < 1:

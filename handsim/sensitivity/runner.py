@@ -64,7 +64,7 @@ def dask_client(workers: int = 2, scheduler: str | None = None):
     else:
         if workers < 1:
             raise ValueError(f"--workers must be >= 1, got {workers}")
-        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
+        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=":0",
                                env=dict(BLAS_ENV), silence_logs=logging.ERROR)
         client = Client(cluster)
     try:

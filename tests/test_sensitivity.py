@@ -1,0 +1,147 @@
+"""The sensitivity study: the Ishigami function through the same Dask, Parquet and resume
+path gives its analytic Sobol indices; a small real study of the hand on a 2-worker
+LocalCluster completes, writes its Parquet and figures, records an injected failure, and
+resumes after its process is killed with every row matched to its sample."""
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pytest.importorskip("distributed")
+pytest.importorskip("SALib")
+pytest.importorskip("pyarrow")
+
+from handsim.model import read_model_file  # noqa: E402
+from handsim.sensitivity.designs import analyse, run_design, sample  # noqa: E402
+from handsim.sensitivity.evaluate import INJECTED, ISHIGAMI_PROBLEM, IshigamiEvaluator  # noqa: E402
+from handsim.sensitivity.runner import blas_threads, dask_client  # noqa: E402
+from handsim.sensitivity.space import parameter_space  # noqa: E402
+from handsim.sensitivity.store import StudyMismatch  # noqa: E402
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope="module")
+def client():
+    with dask_client(2) as c:
+        yield c
+
+
+def _parameters(table, names):
+    return np.column_stack([table.column(f"p:{n}").to_numpy() for n in names])
+
+
+@pytest.mark.slow
+def test_ishigami_through_dask_parquet_and_resume(client, tmp_path):
+    ev = IshigamiEvaluator(inject_failures=[3])
+    n, seed = 1024, 11
+    # the first two blocks only (as if the run stopped), then the rest on a rerun
+    X, part, counts = run_design(client, ev, ISHIGAMI_PROBLEM, "sobol", n, seed, tmp_path, block=512,
+                                 progress=False, stop_after=2)
+    assert part.num_rows == 1024 and counts["evaluated"] == 1024
+    X, table, counts = run_design(client, ev, ISHIGAMI_PROBLEM, "sobol", n, seed, tmp_path, block=512, progress=False)
+    assert counts["resumed_from"] == 1024 and counts["evaluated"] == len(X) - 1024
+    assert table.num_rows == len(X) == n * 5
+    idx = table.column("index").to_numpy()
+    assert np.array_equal(idx, np.arange(len(X)))
+    assert np.array_equal(_parameters(table, ISHIGAMI_PROBLEM["names"]), X)
+    fail = table.column("failure").to_pylist()
+    assert fail[3] == f"RuntimeError: {INJECTED} at evaluate.py:" + fail[3].rsplit(":", 1)[1]
+    assert sum(f is not None for f in fail) == 1
+    y = table.column("y").to_numpy()
+    assert np.isnan(y[3])
+    # the failed sample is imputed (1 of 5120): the indices still within their sampling error
+    r = analyse("sobol", ISHIGAMI_PROBLEM, X, y, seed)
+    exact = IshigamiEvaluator.analytic()
+    for key in ("S1", "ST"):
+        err = np.abs(np.array(r[key]) - exact[key])
+        assert np.all(err <= np.maximum(1.5 * np.array(r[key + "_conf"]), 0.01)), (key, r[key], exact[key])
+    np.testing.assert_allclose(exact["S1"], [0.314, 0.442, 0.0], atol=6e-4)
+    np.testing.assert_allclose(exact["ST"], [0.558, 0.442, 0.244], atol=6e-4)
+    # another seed is a different study: refused, naming the setting
+    with pytest.raises(StudyMismatch, match=r"seed: 11 in the file, 12 now"):
+        run_design(client, ev, ISHIGAMI_PROBLEM, "sobol", n, 12, tmp_path, progress=False)
+    # every worker's BLAS runs one thread
+    for info in client.run(blas_threads).values():
+        assert info and all(v == 1 for v in info.values()), info
+
+
+def test_designs_are_deterministic_and_checked():
+    a = sample("morris", ISHIGAMI_PROBLEM, 4, 5)
+    assert a.shape == (16, 3) and np.array_equal(a, sample("morris", ISHIGAMI_PROBLEM, 4, 5))
+    assert not np.array_equal(a, sample("morris", ISHIGAMI_PROBLEM, 4, 6))
+    with pytest.raises(ValueError, match="power of 2"):
+        sample("sobol", ISHIGAMI_PROBLEM, 48, 1)
+
+
+def test_parameter_space_scales_the_model_numbers():
+    hand_spec = read_model_file("hand24")[0]
+    sp = parameter_space(hand_spec, "digit")
+    assert len(sp.groups) == 30 and len(parameter_space(hand_spec, "muscle").groups) == 3 * 24 + 12
+    v = np.ones(len(sp.groups))
+    k = sp.names.index("f_max:index")
+    v[k] = 1.2
+    ch = sp.changes(hand_spec, v)
+    assert set(ch) == {"f_max"}
+    members = sp.groups[k].members
+    for i, mu in enumerate(hand_spec["muscles"]):
+        assert ch["f_max"][i] == pytest.approx(mu["f_max"] * (1.2 if i in members else 1.0), rel=1e-15)
+    names = [hand_spec["muscles"][i]["name"] for i in members]
+    assert {"FDSI", "FDPI", "EDCI", "EIP"} == set(names), names       # the index finger's own muscles
+    with pytest.raises(ValueError, match="a sample must have 30 factors"):
+        sp.changes(hand_spec, v[:5])
+
+
+def _study(out, *extra):
+    return [sys.executable, "-m", "handsim.sensitivity", "--out", str(out), "--quick", "--sobol-n", "0",
+            "--workers", "2", "--no-progress", "--inject-failure", "5", *extra]
+
+
+@pytest.mark.slow
+def test_hand_study_is_killed_and_resumes(tmp_path):
+    out = tmp_path / "study"
+    parts = out / "morris" / "parts"
+    proc = subprocess.Popen(_study(out), cwd=REPO, start_new_session=True, stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT)
+    try:
+        deadline = time.monotonic() + 120
+        while time.monotonic() < deadline and proc.poll() is None and not list(parts.glob("*.parquet")):
+            time.sleep(0.02)
+    finally:
+        os.killpg(proc.pid, signal.SIGKILL)          # the run and its worker processes
+        proc.wait()
+    written = list(parts.glob("*.parquet"))
+    assert written, proc.stdout.read().decode()[-2000:]
+    assert not (out / "morris" / "samples.parquet").exists(), "the run finished before it was killed"
+
+    from handsim.sensitivity.__main__ import main
+    assert main(_study(out)[3:]) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    run = summary["runs"]["morris"]
+    assert run["resumed_from"] > 0 and run["resumed_from"] + run["evaluated"] == 2 * 31
+    import pyarrow.parquet as pq
+    table = pq.read_table(out / "morris" / "samples.parquet")
+    sp = parameter_space(read_model_file("hand24")[0], "digit")
+    X = sample("morris", sp.salib_problem(), 2, 2017)
+    assert table.num_rows == len(X) == 62
+    assert np.array_equal(table.column("index").to_numpy(), np.arange(62))
+    assert np.array_equal(_parameters(table, sp.names), X)
+    fail = table.column("failure").to_pylist()
+    assert INJECTED in fail[5]
+    assert np.isnan(table.column("mre_max").to_numpy()[5])
+    good = [i for i, f in enumerate(fail) if f is None]
+    assert len(good) >= 40                     # the study went on past the failure
+    for f in ("morris.png", "summary.md"):
+        assert (out / f).stat().st_size > 1000
+    assert summary["morris"]["mre_max"]["mu_star"] and summary["seconds_per_sample"] > 0
+    # a rerun with another seed is refused with a clear message, and nothing is overwritten
+    r = subprocess.run(_study(out, "--seed", "3"), cwd=REPO, capture_output=True, text=True)
+    assert r.returncode == 2 and "seed: 2017 in the file, 3 now" in r.stderr
