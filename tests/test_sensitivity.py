@@ -142,6 +142,21 @@ def test_hand_study_is_killed_and_resumes(tmp_path):
     for f in ("morris.png", "summary.md"):
         assert (out / f).stat().st_size > 1000
     assert summary["morris"]["mre_max"]["mu_star"] and summary["seconds_per_sample"] > 0
+    # the paper report's section 8 from this summary names the top group
+    from handsim.paper import report
+    from handsim.sensitivity.ranking import ranking
+    text = report.sensitivity_section({"sensitivity": summary}, {"sensitivity_morris": "sensitivity_morris.png"})
+    top = ranking(summary, "mre_max", 3)
+    assert "## 8. Which parameters drive the instability" in text
+    assert f"driven most by {top[0]['group']}, then {top[1]['group']} and {top[2]['group']}" in text
+    assert "![Morris screening" in text and f"{summary['morris_failures']['failed_samples']} of 62 failed" in text
     # a rerun with another seed is refused with a clear message, and nothing is overwritten
     r = subprocess.run(_study(out, "--seed", "3"), cwd=REPO, capture_output=True, text=True)
     assert r.returncode == 2 and "seed: 2017 in the file, 3 now" in r.stderr
+
+
+def test_paper_run_refuses_a_missing_study(tmp_path):
+    from handsim.paper.runner import PaperError, run
+    with pytest.raises(PaperError, match=r"--sensitivity .*no readable summary.json"):
+        run(tmp_path / "paper", quick=True, parts=["equilibria"], sensitivity=tmp_path / "nothing", progress=False)
+    assert not (tmp_path / "paper").exists()

@@ -101,7 +101,8 @@ def main(argv=None) -> int:
     p.add_argument("--with", dest="extras", default="",
                    help="also run, comma-separated: stream (EMG streaming cost and LSL latency, about a minute), "
                         "opensim (OpenSim beside handsim on the paper's test, about 13 minutes; with --quick "
-                        "under a minute)")
+                        "under a minute), sensitivity (model variants per second for the sensitivity study's "
+                        "sample on 1 and 2 Dask workers, about a minute)")
     args = p.parse_args(argv)
     extras = [e.strip() for e in args.extras.split(",") if e.strip()]
     unknown = [e for e in extras if e not in EXTRAS]
@@ -134,4 +135,9 @@ def _opensim(quick: bool, fmu: Path | None) -> int:
     return bench_opensim.main(["--quick"] if quick else [])
 
 
-EXTRAS = {"stream": _stream, "opensim": _opensim}
+def _sensitivity(quick: bool, fmu: Path | None) -> int:
+    from . import sensitivity
+    return sensitivity.main(["--quick"] if quick else [])
+
+
+EXTRAS = {"stream": _stream, "opensim": _opensim, "sensitivity": _sensitivity}

@@ -35,12 +35,16 @@ def main(argv=None) -> int:
     ap.add_argument("--opensim", action="store_true",
                     help="also run the paper's test in OpenSim on the exported model beside handsim (report section 7; "
                          "about 3-15 minutes, with --quick about a minute; needs handsim[opensim])")
+    ap.add_argument("--sensitivity", metavar="DIR",
+                    help="add report section 8 (which parameters drive the instability) from the results of "
+                         "python -m handsim.sensitivity --out DIR")
     args = ap.parse_args(argv)
     t0 = time.perf_counter()
     try:
         res = run(args.out, quick=args.quick, model_name=args.model, postures=args.postures, fmu=args.fmu,
                   progress=not args.no_progress, equilibrium_cache="recompute" if args.recompute else None,
-                  parts=args.parts, intrinsic_study=not args.no_intrinsic, opensim=args.opensim)
+                  parts=args.parts, intrinsic_study=not args.no_intrinsic, opensim=args.opensim,
+                  sensitivity=args.sensitivity)
     except PaperError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2

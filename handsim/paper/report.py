@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..derive.postures import POSTURES_SOURCE
+from ..sensitivity.ranking import ranking
 from . import published
 
 
@@ -416,8 +417,60 @@ def opensim_section(res: dict) -> str:
     return "\n".join(text) + "\n"
 
 
+def _ranked(s: dict, key: str, n: int) -> tuple[list, str]:
+    """(table rows, "sobol" or "morris") of the groups driving outcome `key`."""
+    rows = ranking(s, key, n)
+    if not rows:
+        return [], ""
+    if "ST" in rows[0]:
+        return [[r["group"], f"{r['ST']:.2f} +- {r['ST_conf']:.2f}", f"{r['S1']:.2f} +- {r['S1_conf']:.2f}"]
+                for r in rows], "sobol"
+    return [[r["group"], f"{r['mu_star']:.3g}", f"{r['sigma']:.3g}"] for r in rows], "morris"
+
+
+def sensitivity_section(res: dict, figs: dict) -> str:
+    """Section 8: which parameters drive the instability, from a sensitivity study's
+    summary (python -m handsim.sensitivity; the paper run's --sensitivity DIR)."""
+    s = res.get("sensitivity")
+    if not s:
+        return ""
+    cfg, runs = s["config"], s.get("runs", {})
+    n_samples = sum(r.get("resumed_from", 0) + r.get("evaluated", 0) for r in runs.values())
+    base = ", ".join(f"{lb} {m:.2f}" for lb, m in zip(s["baseline"]["labels"], s["baseline"]["mre"]))
+    ranges = "; ".join(f"{k} x{v['lower']:g}..{v['upper']:g} ({v['source']})" for k, v in s["ranges"].items())
+    text = ["## 8. Which parameters drive the instability", "",
+            f"A global sensitivity study (`python -m handsim.sensitivity`, seed {s['seed']}) on `{s['model']}` "
+            f"(GUID `{s['guid']}`): {s['groups']} parameter groups ({s['resolution']} resolution), each a factor on "
+            f"the model file's values: {ranges}. Per sample every baseline equilibrium's excitations are kept and "
+            "the variant's equilibrium is solved near the baseline state (the core's Newton iteration), then "
+            "linearised" + (" (--reoptimise: every equilibrium searched afresh)" if s.get("reoptimise") else "")
+            + f"; the paper's test runs from the variant's passive start. Morris screening, "
+            f"{cfg['morris_trajectories']} trajectories, over all groups; then Sobol (Saltelli) indices, N = "
+            f"{cfg['sobol_n']}, over the {len(s.get('sobol_groups', []))} groups with the largest normalised "
+            f"Morris mu*. {n_samples} samples, {s['seconds_per_sample']:.3f} s each on a worker. Baseline MRE "
+            f"(1/s): {base}.", ""]
+    f = s.get("morris_failures", {})
+    if f:
+        text += [f"Of the Morris samples, {f['failed_samples']} of {f['samples']} failed (no equilibrium near any "
+                 "baseline one, or an error); on average "
+                 f"{_f(f.get('mean_lost_equilibria'), '.2f')} of the {len(s['baseline']['labels'])} equilibria "
+                 "had no equilibrium near them under the same excitations. Undefined outcomes are replaced by "
+                 "the mean of the defined ones before the analysis.", ""]
+    for key in ("mre_max", "n_unstable", "n_lost", "posture_error_deg", "trajectory_rms_deg"):
+        rows, how = _ranked(s, key, 8)
+        if not rows:
+            continue
+        head = ["group", "ST (total)", "S1 (first order)"] if how == "sobol" else ["group", "Morris mu*", "sigma"]
+        text += [f"**{s['outcomes'][key]}** ({'Sobol, 95 % intervals' if how == 'sobol' else 'Morris'}): "
+                 f"driven most by {rows[0][0]}" + (f", then {rows[1][0]} and {rows[2][0]}" if len(rows) > 2 else "")
+                 + ".", "", _table(head, rows), ""]
+    text += [_figure(figs, "sensitivity_morris", "Morris screening: mu* against sigma per outcome"),
+             _figure(figs, "sensitivity_sobol", "Sobol indices S1 and ST with 95 % confidence intervals")]
+    return "\n".join(text) + "\n"
+
+
 def write_report(res: dict, figs: dict, findings: list) -> str:
     parts = [header(res), summary(res), simulation_section(res, figs), sweep_section(res, figs), posture_section(res, figs),
              stability_section(res, figs), findings_section(findings), intrinsic_section(res, figs), opensim_section(res),
-             differences(res)]
+             sensitivity_section(res, figs), differences(res)]
     return "\n".join(p for p in parts if p) + "\n"

@@ -152,7 +152,7 @@ def _postures_info(model, names) -> dict:
 
 def run(out: str | Path, quick: bool = False, model_name: str = "hand24", postures=None, fmu=None,
         progress: bool = True, equilibrium_cache=None, sweep_options: dict | None = None,
-        parts=PARTS, intrinsic_study: bool = True, opensim: bool = False) -> dict:
+        parts=PARTS, intrinsic_study: bool = True, opensim: bool = False, sensitivity=None) -> dict:
     """Every experiment of the paper on the model `model_name` (a name in handsim/data or a JSON
     path); returns the results dict (as written to results.json).
 
@@ -164,7 +164,8 @@ def run(out: str | Path, quick: bool = False, model_name: str = "hand24", postur
     "simulation", "sweep" and "equilibria" (with the stability analysis) to run;
     intrinsic_study: with the equilibria, also the other model's of hand24 and hand37
     (when the run's model is one of them and the other exists) and the comparison
-    (:mod:`handsim.paper.intrinsic`, report section 6)."""
+    (:mod:`handsim.paper.intrinsic`, report section 6); sensitivity: the directory of a
+    sensitivity study's results (python -m handsim.sensitivity) for report section 8."""
     t_start = time.perf_counter()
     out = Path(out)
     try:
@@ -186,6 +187,7 @@ def run(out: str | Path, quick: bool = False, model_name: str = "hand24", postur
     if bad or not parts:
         raise PaperError(f"unknown part {', '.join(map(repr, bad))}; choose among {', '.join(PARTS)}" if bad
                          else "no part to run")
+    study = _read_sensitivity(sensitivity) if sensitivity is not None else None
     tmp, created = _prepare_output(out)
     try:
         # the artefacts first (the FMU, built if the default one is missing or stale), then the experiments
@@ -195,6 +197,8 @@ def run(out: str | Path, quick: bool = False, model_name: str = "hand24", postur
                            tmp, sweep_options or {}, parts, intrinsic_study)
             if opensim:
                 res["opensim_peer"] = _opensim_peer(model_name, quick, progress)
+            if study is not None:
+                _add_sensitivity(res, study, Path(sensitivity), tmp)
         res["durations_s"]["total"] = time.perf_counter() - t_start
         _write_outputs(res, tmp)
         _swap_into_place(tmp, out)
@@ -266,6 +270,24 @@ def _run_all(m, names, quick, fmu, progress, cache, tmp: Path, sweep_options: di
     bar.close()
     res["findings"] = findings.all_findings(res)
     return res
+
+
+def _read_sensitivity(directory) -> dict:
+    path = Path(directory) / "summary.json"
+    try:
+        return json.loads(path.read_text())
+    except (OSError, ValueError) as exc:
+        raise PaperError(f"--sensitivity {directory}: no readable summary.json of a sensitivity study "
+                         f"(python -m handsim.sensitivity --out {directory}): {exc}") from None
+
+
+def _add_sensitivity(res: dict, study: dict, directory: Path, tmp: Path):
+    """The study's summary as report section 8, its figures copied beside the report."""
+    res["sensitivity"] = study
+    for key, name in study.get("figures", {}).items():
+        if (directory / name).is_file():
+            shutil.copyfile(directory / name, tmp / f"sensitivity_{name}")
+            res["figures"][f"sensitivity_{key}"] = f"sensitivity_{name}"
 
 
 def _opensim_peer(model_name: str, quick: bool, progress: bool) -> dict:

@@ -50,7 +50,7 @@ def main(argv=None) -> int:
         print("interrupted: the finished samples are kept; rerun the same command to resume", file=sys.stderr)
         return 130
     print(f"wrote {args.out}: {s['seconds_per_sample']:.3f} s per sample, {s['wall_s']:.0f} s wall")
-    from .study import ranking
+    from .ranking import ranking
     for key in ("mre_max", "n_lost"):
         top = ranking(s, key, 5)
         print(f"  {key}: " + ", ".join(r["group"] for r in top))

@@ -16,6 +16,7 @@ from ..atomic_file import write_text
 from ..model import load_model
 from . import plots
 from .designs import analyse, run_design
+from .ranking import ranking
 from .evaluate import HEADLINE, OUTCOME_TEXT, HandEvaluator, make_baseline
 from .space import RANGE_SOURCES, parameter_space
 
@@ -126,20 +127,6 @@ def _plain(o):
     if isinstance(o, np.integer):
         return int(o)
     return o
-
-
-def ranking(summary: dict, key: str, n: int = 10) -> list[dict]:
-    """The groups ordered by Sobol ST (where run) or Morris mu* for outcome `key`."""
-    s = (summary.get("sobol") or {}).get(key)
-    if s:
-        order = np.argsort(-np.array(s["ST"]))[:n]
-        return [{"group": s["names"][i], "ST": s["ST"][i], "ST_conf": s["ST_conf"][i], "S1": s["S1"][i],
-                 "S1_conf": s["S1_conf"][i]} for i in order]
-    m = (summary.get("morris") or {}).get(key)
-    if not m:
-        return []
-    order = np.argsort(-np.array(m["mu_star"]))[:n]
-    return [{"group": m["names"][i], "mu_star": m["mu_star"][i], "sigma": m["sigma"][i]} for i in order]
 
 
 def summary_markdown(s: dict) -> str:
