@@ -168,6 +168,7 @@ def run(out: str | Path, quick: bool = False, model_name: str = "hand24", postur
     sensitivity study's results (python -m handsim.sensitivity) for report section 8."""
     t_start = time.perf_counter()
     out = Path(out)
+    study = _read_sensitivity(sensitivity) if sensitivity is not None else None
     try:
         m = load_model(model_name)
     except ModelFileError as exc:
@@ -187,7 +188,6 @@ def run(out: str | Path, quick: bool = False, model_name: str = "hand24", postur
     if bad or not parts:
         raise PaperError(f"unknown part {', '.join(map(repr, bad))}; choose among {', '.join(PARTS)}" if bad
                          else "no part to run")
-    study = _read_sensitivity(sensitivity) if sensitivity is not None else None
     tmp, created = _prepare_output(out)
     try:
         # the artefacts first (the FMU, built if the default one is missing or stale), then the experiments

@@ -21,6 +21,7 @@ def main(argv=None) -> int:
     ap.add_argument("--out", required=True, help="results directory (resumed if it holds the same study)")
     ap.add_argument("--workers", type=int, default=2, help="LocalCluster worker processes (default 2)")
     ap.add_argument("--scheduler", help="address of a running Dask scheduler (tcp://HOST:PORT) instead of a LocalCluster")
+    ap.add_argument("--model", default="hand24", help="model name in handsim/data or a model JSON path (default hand24)")
     ap.add_argument("--seed", type=int, default=2017, help="sampling seed (default 2017)")
     ap.add_argument("--morris-trajectories", type=int, help="Morris trajectories r (default 30; --quick 2)")
     ap.add_argument("--sobol-n", type=int, help="Sobol base sample N, a power of 2; 0 skips Sobol (default 256; --quick 4)")
@@ -42,7 +43,8 @@ def main(argv=None) -> int:
         with dask_client(args.workers, args.scheduler) as client:
             s = run_study(args.out, client, seed=args.seed, morris_trajectories=args.morris_trajectories,
                           sobol_n=args.sobol_n, top=args.top, quick=args.quick, reoptimise=args.reoptimise,
-                          inject_failures=args.inject_failure, progress=not args.no_progress)
+                          inject_failures=args.inject_failure, model_name=args.model,
+                          progress=not args.no_progress)
     except (StudyMismatch, ValueError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
