@@ -28,7 +28,7 @@ def run(quick: bool = False, model_name: str = "hand24", progress=lambda msg: No
     from ..sensitivity.space import parameter_space
 
     model = load_model(model_name)
-    baseline = make_baseline(model)
+    baseline = make_baseline(model, model_name)
     space = parameter_space(model.spec, "muscle")
     ev = HandEvaluator(baseline, space)
     n = QUICK_SAMPLES if quick else N_SAMPLES

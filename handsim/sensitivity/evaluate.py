@@ -45,7 +45,7 @@ INJECTED = "injected failure (the study's failure hook, --inject-failure)"
 class Baseline:
     """The baseline model's equilibria and paper-test run, computed once by the caller
     and shipped to every worker."""
-    model_name: str
+    model_name: str               # what workers load: a name in handsim/data or a JSON path
     guid: str
     labels: list                  # ["A/min", ...]
     x: np.ndarray                 # (n_eq, nx) equilibrium states
@@ -73,8 +73,9 @@ def run_paper_test(model: Model, x0, u_table, h: float, halvings: int):
     return traj[0, :, : model.nq], int(status[0])
 
 
-def make_baseline(model: Model, progress=None) -> Baseline:
-    """The baseline equilibria (the cached ASL equilibria, both efforts) and test run."""
+def make_baseline(model: Model, source: str | None = None, progress=None) -> Baseline:
+    """The baseline equilibria (the cached ASL equilibria, both efforts) and test run;
+    `source` is how workers load the model (default its name)."""
     eqs = cached_equilibria(model, progress=progress)
     labels, xs, us, ts, mres = [], [], [], [], []
     with single_threaded_blas():
@@ -92,7 +93,7 @@ def make_baseline(model: Model, progress=None) -> Baseline:
         q_test, status = run_paper_test(model, x0, u_table, h, limits.FMU_HALVINGS)
     if status:
         raise RuntimeError(f"the baseline model's paper test failed ({limits.error_text(status)})")
-    return Baseline(model.name, model.guid, labels, np.array(xs), np.array(us), np.array(ts), np.array(mres),
+    return Baseline(str(source or model.name), model.guid, labels, np.array(xs), np.array(us), np.array(ts), np.array(mres),
                     x0[: model.nq].copy(), h, u_table, q_test)
 
 

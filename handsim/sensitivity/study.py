@@ -64,7 +64,7 @@ def run_study(out, client, seed: int = 2017, morris_trajectories: int | None = N
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
     model = load_model(model_name)
-    baseline = make_baseline(model)
+    baseline = make_baseline(model, model_name)
     space = parameter_space(model.spec, "digit" if quick else "muscle")
     ev = HandEvaluator(baseline, space, reoptimise=reoptimise, inject_failures=inject_failures)
     problem = space.salib_problem()
