@@ -456,7 +456,7 @@ def sensitivity_section(res: dict, figs: dict) -> str:
                  f"{_f(f.get('mean_lost_equilibria'), '.2f')} of the {len(s['baseline']['labels'])} equilibria "
                  "had no equilibrium near them under the same excitations. Undefined outcomes are replaced by "
                  "the mean of the defined ones before the analysis.", ""]
-    for key in ("mre_max", "n_unstable", "n_lost", "posture_error_deg", "trajectory_rms_deg"):
+    for key in s["outcomes"]:
         rows, how = _ranked(s, key, 8)
         if not rows:
             continue

@@ -53,7 +53,7 @@ def main(argv=None) -> int:
         return 130
     print(f"wrote {args.out}: {s['seconds_per_sample']:.3f} s per sample, {s['wall_s']:.0f} s wall")
     from .ranking import ranking
-    for key in ("mre_max", "n_lost"):
+    for key in ("mre_change", "mre_max", "n_lost"):
         top = ranking(s, key, 5)
         print(f"  {key}: " + ", ".join(r["group"] for r in top))
     cm = s["cost_model"]

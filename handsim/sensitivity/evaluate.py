@@ -28,8 +28,9 @@ from ..model import CoreError, Model, load_model
 from .space import Space
 
 # the outcomes the analysis works on (each sample has them, NaN where undefined)
-HEADLINE = ("mre_max", "n_unstable", "n_lost", "posture_error_deg", "trajectory_rms_deg")
+HEADLINE = ("mre_change", "mre_max", "n_unstable", "n_lost", "posture_error_deg", "trajectory_rms_deg")
 OUTCOME_TEXT = {
+    "mre_change": "mean change of MRE from the baseline, over the equilibria found (1/s)",
     "mre_max": "largest MRE over the equilibria found (1/s)",
     "mre_mean": "mean MRE over the equilibria found (1/s)",
     "n_unstable": "unstable eigenvalues, summed over the equilibria found",
@@ -112,6 +113,19 @@ def _base_model(name: str, guid: str) -> Model:
 
 def _col(label: str) -> str:
     return label.replace("/", "_")
+
+
+def outcome_values(table, key: str, baseline: Baseline) -> np.ndarray:
+    """One outcome per row of a store's table; mre_change is derived from the stored
+    per-equilibrium MREs (each minus its baseline MRE, averaged over those found)."""
+    if key != "mre_change":
+        return table.column(key).to_numpy(zero_copy_only=False).astype(float)
+    d = np.vstack([table.column(f"mre_{_col(lb)}").to_numpy(zero_copy_only=False).astype(float) - m
+                   for lb, m in zip(baseline.labels, baseline.mre)])
+    found = np.isfinite(d)
+    total = np.where(found, d, 0.0).sum(axis=0)
+    n = found.sum(axis=0)
+    return np.where(n > 0, total / np.maximum(n, 1), np.nan)
 
 
 class HandEvaluator:

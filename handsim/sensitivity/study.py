@@ -17,7 +17,7 @@ from ..model import load_model
 from . import plots
 from .designs import analyse, run_design
 from .ranking import ranking
-from .evaluate import HEADLINE, OUTCOME_TEXT, HandEvaluator, make_baseline
+from .evaluate import HEADLINE, OUTCOME_TEXT, HandEvaluator, make_baseline, outcome_values
 from .space import RANGE_SOURCES, parameter_space
 
 DEFAULTS = {"morris_trajectories": 30, "sobol_n": 256, "top": 16, "block": 8}
@@ -37,9 +37,8 @@ def select_top(morris: dict, names: list[str], top: int) -> list[str]:
     return [names[i] for i in order[:top]]
 
 
-def _outcomes(table, X, design, problem, seed) -> dict:
-    y_all = {k: table.column(k).to_numpy(zero_copy_only=False) for k in HEADLINE}
-    return {k: analyse(design, problem, X, y, seed) for k, y in y_all.items()}
+def _outcomes(table, X, design, problem, seed, baseline) -> dict:
+    return {k: analyse(design, problem, X, outcome_values(table, k, baseline), seed) for k in HEADLINE}
 
 
 def _failures(table) -> dict:
@@ -79,7 +78,7 @@ def run_study(out, client, seed: int = 2017, morris_trajectories: int | None = N
     if table.num_rows < len(X):
         summary["incomplete"] = f"morris: {table.num_rows} of {len(X)} samples"
         return summary
-    summary["morris"] = _outcomes(table, X, "morris", problem, seed)
+    summary["morris"] = _outcomes(table, X, "morris", problem, seed, baseline)
     summary["morris_failures"] = _failures(table)
     secs = table.column("seconds").to_numpy(zero_copy_only=False)
     chosen = select_top(summary["morris"], space.names, cfg["top"])
@@ -89,10 +88,11 @@ def run_study(out, client, seed: int = 2017, morris_trajectories: int | None = N
     if cfg["sobol_n"] and chosen:
         sub = space.subset(chosen)
         sp = sub.salib_problem()
-        Xs, ts, cs = run_design(client, ev, sp, "sobol", cfg["sobol_n"], seed, out / "sobol", block=cfg["block"],
+        ev_sub = HandEvaluator(baseline, sub, reoptimise=reoptimise, inject_failures=inject_failures)
+        Xs, ts, cs = run_design(client, ev_sub, sp, "sobol", cfg["sobol_n"], seed, out / "sobol", block=cfg["block"],
                                 progress=progress, extra_settings={"space": sub.fingerprint()})
         summary["runs"]["sobol"] = cs
-        summary["sobol"] = _outcomes(ts, Xs, "sobol", sp, seed)
+        summary["sobol"] = _outcomes(ts, Xs, "sobol", sp, seed, baseline)
         summary["sobol_failures"] = _failures(ts)
         secs = np.concatenate([secs, ts.column("seconds").to_numpy(zero_copy_only=False)])
         figs["sobol"] = "sobol.png"
@@ -154,4 +154,8 @@ def summary_markdown(s: dict) -> str:
     lines += [f"Failed samples (Morris): {f.get('failed_samples')} of {f.get('samples')}; mean equilibria lost per "
               f"sample: {f.get('mean_lost_equilibria')}. Undefined outcomes are replaced by the mean of the defined "
               "ones before the analysis (biasing the indices towards zero).", ""]
+    fs = s.get("sobol_failures")
+    if fs:
+        lines += [f"Failed samples (Sobol): {fs['failed_samples']} of {fs['samples']}; mean equilibria lost per sample: "
+                  f"{fs.get('mean_lost_equilibria')}.", ""]
     return "\n".join(lines) + "\n"
