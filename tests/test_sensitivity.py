@@ -100,13 +100,13 @@ def test_parameter_space_scales_the_model_numbers():
         sp.changes(hand_spec, v[:5])
 
 
-def _study(out, *extra):
+def _study(out, *extra):        # the command line of the killed run
     return [sys.executable, "-m", "handsim.sensitivity", "--out", str(out), "--quick", "--sobol-n", "0",
             "--workers", "2", "--no-progress", "--inject-failure", "5", *extra]
 
 
 @pytest.mark.slow
-def test_hand_study_is_killed_and_resumes(tmp_path):
+def test_hand_study_is_killed_and_resumes(client, tmp_path):
     out = tmp_path / "study"
     parts = out / "morris" / "parts"
     proc = subprocess.Popen(_study(out), cwd=REPO, start_new_session=True, stdout=subprocess.PIPE,
@@ -122,8 +122,9 @@ def test_hand_study_is_killed_and_resumes(tmp_path):
     assert written, proc.stdout.read().decode()[-2000:]
     assert not (out / "morris" / "samples.parquet").exists(), "the run finished before it was killed"
 
-    from handsim.sensitivity.__main__ import main
-    assert main(_study(out)[3:]) == 0
+    # the same study resumed (in this process, on the test's cluster: the settings are the CLI's)
+    from handsim.sensitivity.study import run_study
+    run_study(out, client, quick=True, sobol_n=0, inject_failures=[5], progress=False)
     summary = json.loads((out / "summary.json").read_text())
     run = summary["runs"]["morris"]
     assert run["resumed_from"] > 0 and run["resumed_from"] + run["evaluated"] == 2 * 31
@@ -151,8 +152,9 @@ def test_hand_study_is_killed_and_resumes(tmp_path):
     assert f"driven most by {top[0]['group']}, then {top[1]['group']} and {top[2]['group']}" in text
     assert "![Morris screening" in text and f"{summary['morris_failures']['failed_samples']} of 62 failed" in text
     # a rerun with another seed is refused with a clear message, and nothing is overwritten
-    r = subprocess.run(_study(out, "--seed", "3"), cwd=REPO, capture_output=True, text=True)
-    assert r.returncode == 2 and "seed: 2017 in the file, 3 now" in r.stderr
+    with pytest.raises(StudyMismatch, match="seed: 2017 in the file, 3 now"):
+        run_study(out, client, seed=3, quick=True, sobol_n=0, inject_failures=[5], progress=False)
+    assert pq.read_table(out / "morris" / "samples.parquet").num_rows == 62
 
 
 def test_paper_run_refuses_a_missing_study(tmp_path):

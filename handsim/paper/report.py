@@ -451,11 +451,19 @@ def sensitivity_section(res: dict, figs: dict) -> str:
             f"(1/s): {base}.", ""]
     f = s.get("morris_failures", {})
     if f:
+        share = ", ".join(f"{k} {v:.0%}" for k, v in f.get("found_share", {}).items())
         text += [f"Of the Morris samples, {f['failed_samples']} of {f['samples']} failed (no equilibrium near any "
                  "baseline one, or an error); on average "
                  f"{_f(f.get('mean_lost_equilibria'), '.2f')} of the {len(s['baseline']['labels'])} equilibria "
-                 "had no equilibrium near them under the same excitations. Undefined outcomes are replaced by "
-                 "the mean of the defined ones before the analysis.", ""]
+                 "had no equilibrium near them under the same excitations"
+                 + (f" (the share of samples in which one was found: {share})" if share else "")
+                 + (f"; the passive start the paper's test runs from was found near the baseline's in "
+                    f"{f['passive_start_share']:.0%} of them" if f.get("passive_start_share") is not None else "")
+                 + (". Under the same control most equilibria do not persist through parameter changes of this size: "
+                    "the stability outcomes below are over those that do"
+                    if (f.get("mean_lost_equilibria") or 0) > len(s["baseline"]["labels"]) / 2 else "")
+                 + ". Undefined outcomes are replaced by "
+                 "the mean of the defined ones before the analysis (which biases the indices towards zero).", ""]
     for key in s["outcomes"]:
         rows, how = _ranked(s, key, 8)
         if not rows:

@@ -41,14 +41,22 @@ def _outcomes(table, X, design, problem, seed, baseline) -> dict:
     return {k: analyse(design, problem, X, outcome_values(table, k, baseline), seed) for k in HEADLINE}
 
 
-def _failures(table) -> dict:
+def _failures(table, labels) -> dict:
+    """Failed samples by reason; per baseline equilibrium the share of samples in which an
+    equilibrium was found near it (of those that ran), and the share with a passive start."""
     fail = [f for f in table.column("failure").to_pylist() if f]
     kinds: dict = {}
     for f in fail:
         kinds[f] = kinds.get(f, 0) + 1
     lost = table.column("n_lost").to_numpy(zero_copy_only=False)
+    ran = np.isfinite(lost)
+    lost_lists = [str(x).split(",") for x, ok in zip(table.column("lost").to_pylist(), ran) if ok]
+    found = {lb: 1.0 - sum(lb in x for x in lost_lists) / len(lost_lists) for lb in labels} if lost_lists else {}
+    notes = [n for n, ok in zip(table.column("trajectory_note").to_pylist(), ran) if ok]
     return {"failed_samples": len(fail), "reasons": kinds, "samples": table.num_rows,
-            "mean_lost_equilibria": float(np.nanmean(lost)) if np.isfinite(lost).any() else None}
+            "mean_lost_equilibria": float(np.nanmean(lost)) if ran.any() else None,
+            "found_share": found,
+            "passive_start_share": (sum(1 for n in notes if not n) / len(notes)) if notes else None}
 
 
 def run_study(out, client, seed: int = 2017, morris_trajectories: int | None = None, sobol_n: int | None = None,
@@ -79,7 +87,7 @@ def run_study(out, client, seed: int = 2017, morris_trajectories: int | None = N
         summary["incomplete"] = f"morris: {table.num_rows} of {len(X)} samples"
         return summary
     summary["morris"] = _outcomes(table, X, "morris", problem, seed, baseline)
-    summary["morris_failures"] = _failures(table)
+    summary["morris_failures"] = _failures(table, baseline.labels)
     secs = table.column("seconds").to_numpy(zero_copy_only=False)
     chosen = select_top(summary["morris"], space.names, cfg["top"])
     summary["sobol_groups"] = chosen
@@ -93,7 +101,7 @@ def run_study(out, client, seed: int = 2017, morris_trajectories: int | None = N
                                 progress=progress, extra_settings={"space": sub.fingerprint()})
         summary["runs"]["sobol"] = cs
         summary["sobol"] = _outcomes(ts, Xs, "sobol", sp, seed, baseline)
-        summary["sobol_failures"] = _failures(ts)
+        summary["sobol_failures"] = _failures(ts, baseline.labels)
         secs = np.concatenate([secs, ts.column("seconds").to_numpy(zero_copy_only=False)])
         figs["sobol"] = "sobol.png"
         plots.sobol_figure(summary["sobol"], OUTCOME_TEXT, out / figs["sobol"])
@@ -151,8 +159,11 @@ def summary_markdown(s: dict) -> str:
             lines += [f"| {r['group']} | {r['mu_star']:.3g} | {r['sigma']:.3g} |" for r in rows]
         lines.append("")
     f = s.get("morris_failures", {})
+    share = ", ".join(f"{k} {v:.0%}" for k, v in f.get("found_share", {}).items())
     lines += [f"Failed samples (Morris): {f.get('failed_samples')} of {f.get('samples')}; mean equilibria lost per "
-              f"sample: {f.get('mean_lost_equilibria')}. Undefined outcomes are replaced by the mean of the defined "
+              f"sample: {f.get('mean_lost_equilibria')}; an equilibrium found near the baseline one in: {share}; a "
+              f"passive start near the baseline's in {f.get('passive_start_share') or 0:.0%} of the samples "
+              "(the paper's test runs only from there). Undefined outcomes are replaced by the mean of the defined "
               "ones before the analysis (biasing the indices towards zero).", ""]
     fs = s.get("sobol_failures")
     if fs:
