@@ -15,16 +15,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-pytest.importorskip("distributed")
-pytest.importorskip("SALib")
-pytest.importorskip("pyarrow")
-
-from handsim.model import read_model_file  # noqa: E402
-from handsim.sensitivity.designs import analyse, run_design, sample  # noqa: E402
-from handsim.sensitivity.evaluate import INJECTED, ISHIGAMI_PROBLEM, IshigamiEvaluator  # noqa: E402
-from handsim.sensitivity.runner import blas_threads, dask_client  # noqa: E402
-from handsim.sensitivity.space import parameter_space  # noqa: E402
-from handsim.sensitivity.store import StudyMismatch  # noqa: E402
+from handsim.model import read_model_file
+from handsim.sensitivity.designs import analyse, run_design, sample
+from handsim.sensitivity.evaluate import INJECTED, ISHIGAMI_PROBLEM, IshigamiEvaluator
+from handsim.sensitivity.runner import blas_threads, dask_client
+from handsim.sensitivity.space import parameter_space
+from handsim.sensitivity.store import StudyMismatch
 
 REPO = Path(__file__).resolve().parents[1]
 

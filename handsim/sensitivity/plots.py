@@ -20,6 +20,13 @@ def _panels(n):
     return fig, list(axes.flat[:n])
 
 
+def _nothing(fig, axes, keys):
+    if not keys:          # every outcome constant or undefined: say so instead of empty axes
+        axes[0].text(0.5, 0.5, "no outcome varied over the samples\n(every one constant or undefined)",
+                     ha="center", va="center", transform=axes[0].transAxes)
+        axes[0].set_axis_off()
+
+
 def _save(fig, path):
     fig.tight_layout()
     with atomic_path(path) as tmp:
@@ -31,6 +38,7 @@ def morris_figure(results: dict, texts: dict, path, label_top: int = 6):
     """mu* against sigma per outcome; the `label_top` groups by mu* named."""
     keys = [k for k, v in results.items() if v]
     fig, axes = _panels(max(len(keys), 1))
+    _nothing(fig, axes, keys)
     for ax, k in zip(axes, keys):
         r = results[k]
         mu, sig = np.array(r["mu_star"]), np.array(r["sigma"])
@@ -50,6 +58,7 @@ def sobol_figure(results: dict, texts: dict, path):
     """S1 and ST with 95 % confidence intervals per group, one panel per outcome."""
     keys = [k for k, v in results.items() if v]
     fig, axes = _panels(max(len(keys), 1))
+    _nothing(fig, axes, keys)
     for ax, k in zip(axes, keys):
         r = results[k]
         n = len(r["names"])
