@@ -152,7 +152,8 @@ def _postures_info(model, names) -> dict:
 
 def run(out: str | Path, quick: bool = False, model_name: str = "hand24", postures=None, fmu=None,
         progress: bool = True, equilibrium_cache=None, sweep_options: dict | None = None,
-        parts=PARTS, intrinsic_study: bool = True, opensim: bool = False, stabilisers: bool = False) -> dict:
+        parts=PARTS, intrinsic_study: bool = True, opensim: bool = False, stabilisers: bool = False,
+        sensitivity=None) -> dict:
     """Every experiment of the paper on the model `model_name` (a name in handsim/data or a JSON
     path); returns the results dict (as written to results.json).
 
@@ -166,9 +167,11 @@ def run(out: str | Path, quick: bool = False, model_name: str = "hand24", postur
     (when the run's model is one of them and the other exists) and the comparison
     (:mod:`handsim.paper.intrinsic`, report section 6); stabilisers: also the study of the
     passive finger structures and of stretch reflexes (:mod:`handsim.paper.stabilisers`,
-    :mod:`handsim.paper.reflex`, report sections 8 and 9; tens of minutes)."""
+    :mod:`handsim.paper.reflex`, report sections 9 and 10; tens of minutes); sensitivity: the
+    directory of a sensitivity study's results (python -m handsim.sensitivity) for report section 8."""
     t_start = time.perf_counter()
     out = Path(out)
+    study = _read_sensitivity(sensitivity) if sensitivity is not None else None
     try:
         m = load_model(model_name)
     except ModelFileError as exc:
@@ -197,6 +200,8 @@ def run(out: str | Path, quick: bool = False, model_name: str = "hand24", postur
                            tmp, sweep_options or {}, parts, intrinsic_study)
             if opensim:
                 res["opensim_peer"] = _opensim_peer(model_name, quick, progress)
+            if study is not None:
+                _add_sensitivity(res, study, Path(sensitivity), tmp)
             if stabilisers:
                 from . import reflex as reflex_study
                 from . import stabilisers as stab_study
@@ -273,6 +278,24 @@ def _run_all(m, names, quick, fmu, progress, cache, tmp: Path, sweep_options: di
     bar.close()
     res["findings"] = findings.all_findings(res)
     return res
+
+
+def _read_sensitivity(directory) -> dict:
+    path = Path(directory) / "summary.json"
+    try:
+        return json.loads(path.read_text())
+    except (OSError, ValueError) as exc:
+        raise PaperError(f"--sensitivity {directory}: no readable summary.json of a sensitivity study "
+                         f"(python -m handsim.sensitivity --out {directory}): {exc}") from None
+
+
+def _add_sensitivity(res: dict, study: dict, directory: Path, tmp: Path):
+    """The study's summary as report section 8, its figures copied beside the report."""
+    res["sensitivity"] = study
+    for key, name in study.get("figures", {}).items():
+        if (directory / name).is_file():
+            shutil.copyfile(directory / name, tmp / f"sensitivity_{name}")
+            res["figures"][f"sensitivity_{key}"] = f"sensitivity_{name}"
 
 
 def _opensim_peer(model_name: str, quick: bool, progress: bool) -> dict:
