@@ -19,7 +19,11 @@
 
 #define HS_EQ_MAX_ITER 100
 #define HS_EQ_TOL 1e-12        /* N m: max |r| accepted at once */
-#define HS_EQ_FLOOR 1e-10      /* N m: accepted when round-off stops the descent */
+/* N m: accepted when the descent stalls (no decrease, or the iteration cap) at a residual this
+ * small: it moves a joint by ~1e-7 rad at the weakest static stiffness of the equilibria
+ * (~0.1 N m/rad).  Near some equilibria (hand24's B at least effort) Newton's method cycles at
+ * a few 1e-9 N m, where a 1e-10 floor refused an equilibrium that is there. */
+#define HS_EQ_FLOOR 1e-8
 #define HS_EQ_MAX_DQ 0.25      /* rad: largest joint increment of one iteration */
 #define HS_MAX_X (2 * HS_MAX_DOF + 2 * HS_MAX_MUS)
 
@@ -56,7 +60,10 @@ int hs_static_equilibrium(const hs_model *m, hs_data *d, const double *q_guess, 
     int it = 0, rc = eq_residual(m, d, xt, 1, r, &r2, &rmax);
     if (rc) return rc;
     while (rmax > HS_EQ_TOL) {
-        if (it >= HS_EQ_MAX_ITER) return HS_ERR_NOCONVERGE;
+        if (it >= HS_EQ_MAX_ITER) {
+            if (rmax <= HS_EQ_FLOOR) break;
+            return HS_ERR_NOCONVERGE;
+        }
         it++;
         /* the reduced Jacobian dr/dq in d->K, the Newton increment in dq */
         double *K = d->K;

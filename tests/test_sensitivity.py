@@ -158,3 +158,21 @@ def test_paper_run_refuses_a_missing_study(tmp_path):
     with pytest.raises(PaperError, match=r"--sensitivity .*no readable summary.json"):
         run(tmp_path / "paper", quick=True, parts=["equilibria"], sensitivity=tmp_path / "nothing", progress=False)
     assert not (tmp_path / "paper").exists()
+
+
+def test_an_equilibrium_persists_through_a_small_strength_change(hand_model):
+    # B at least effort under the same excitations with every F_max 0.3 % larger: the
+    # equilibrium moves ~0.24 deg, but Newton's method cycles at a residual of a few 1e-9 N m
+    # there; the core used to refuse it (and a study counted it lost)
+    from handsim.equilibrium import cached_equilibria
+    eq = cached_equilibria(hand_model)["B"]["min"]
+    nq = hand_model.nq
+    f_max = np.array([m["f_max"] for m in hand_model.spec["muscles"]])
+    variant = hand_model.with_parameters(f_max=f_max * 1.003)
+    found = variant.static_equilibrium(eq.x[:nq], eq.u)
+    shift = np.degrees(np.abs(found.x[:nq] - eq.x[:nq]).max())
+    assert 0.05 < shift < 1.0
+    assert found.residual <= 1e-8
+    # and it is an equilibrium: the full residual at zero velocity vanishes to that level
+    r = variant.residual(found.x, np.zeros(variant.nx), eq.u)
+    assert np.abs(r).max() < 1e-6
