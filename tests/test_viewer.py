@@ -22,6 +22,7 @@ import time
 import zipfile
 from pathlib import Path
 
+import lsl_loopback  # noqa: F401  (LSL on loopback only, before pylsl is first used)
 import numpy as np
 import pytest
 
@@ -351,6 +352,115 @@ def test_model_switch_rebuilds_the_sliders_and_steps_the_other_fmu(page, viewer,
     wait_for(lambda: f"{other} is unavailable" not in page_text(page), 10, f"{other} to be available again")
     click_in_group(page, "Run", "Play")
     wait_for(lambda: "Status: running" in page_text(page), 5, "the simulation to run again")
+
+
+class ExcitationSource:
+    """An LSL outlet of excitations (double precision, labelled by muscle), pushed at 100 Hz
+    from a thread until stop()."""
+
+    def __init__(self, name: str, labels, values):
+        import pylsl
+
+        info = pylsl.StreamInfo(name, "Excitation", len(labels), 100.0, pylsl.cf_double64,
+                                lsl_loopback.unique("exc-src"))
+        chans = info.desc().append_child("channels")
+        for lab in labels:
+            chans.append_child("channel").append_child_value("label", lab)
+        self.outlet, self.values = pylsl.StreamOutlet(info), np.asarray(values, float)
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, daemon=True)
+        self._thread.start()
+
+    def _run(self):
+        while not self._stop.wait(0.01):
+            self.outlet.push_sample(self.values.tolist())
+
+    def stop(self):
+        self._stop.set()
+        self._thread.join()
+        self.outlet = None              # the stream's source goes away
+
+
+def test_live_mode_follows_an_lsl_excitation_stream(browser, hand_spec, hand_fmu, presets):
+    """--live-excitation: the simulation's excitations are the stream's (labels in another
+    order than the model's), the sliders show them and cannot be moved, the latency is on
+    screen; when the stream stops the page says "stream lost", the excitations are released,
+    the simulation goes on, and a new stream of that name is followed again."""
+    from handsim.viewer.app import App, Options
+    from handsim.viewer.fmu_runner import FmuDriver
+    from handsim.viewer.models import Catalog, how_to_build
+
+    spec, path = hand_spec
+    model = handsim.Model(spec, path)
+    names = list(model.muscle_names)
+    labels = names[::-1]
+    values = np.random.default_rng(4).uniform(0.05, 0.6, len(names))
+    expected = np.array([values[labels.index(n)] for n in names])
+    stream = lsl_loopback.unique("excitations")
+    opts = Options(port=free_port(), fmu=hand_fmu, model=str(path), live_excitation=stream, live_timeout=0.5)
+    fmu = FmuDriver(Path(hand_fmu), model, how_to_build(spec, path, hand_fmu))
+    app = App(opts, model, fmu, presets, Catalog(None, start_spec_path=path, start_fmu=hand_fmu))
+    runner = threading.Thread(target=app.run, daemon=True)
+    runner.start()
+    source = ExcitationSource(stream, labels, values)
+    pg = browser.new_page(viewport={"width": 960, "height": 640})
+    try:
+        wait_for(lambda: np.array_equal(app.sim.snapshot().u, expected), 20, "the simulation to take the stream's "
+                                                                             "excitations")
+        pg.goto(app.url)
+        pg.wait_for_selector("canvas", state="attached", timeout=30_000)
+
+        def sliders_show_stream():
+            return all(abs(slider_value(pg, n) - expected[i]) < 1.5e-3 for i, n in enumerate(names))
+
+        wait_for(sliders_show_stream, 20, "the sliders to show the streamed excitations")
+        thumb = pg.locator(f"xpath={_row(names[0])}//*[@role='slider']")
+        assert thumb.get_attribute("aria-disabled") == "true", "a live slider can be moved"
+        set_slider(pg, names[0], 0.95)             # its number box: the stream's value stays
+        time.sleep(0.6)
+        assert np.array_equal(app.sim.snapshot().u, expected)
+        wait_for(sliders_show_stream, 5, "the slider to show the stream's value again")
+        assert "Model" not in [lab for lab in page_labels(pg)], "live mode offers a model switch"
+        lat = wait_for(lambda: readout(pg, "Live latency"), 10, "the live latency readout")
+        assert 0 < lat < 200, lat                  # ms: loopback LSL at 100 Hz
+        assert "Live input (excitation): live" in page_text(pg)
+        t_live = app.sim.snapshot().t
+
+        source.stop()
+        wait_for(lambda: "stream lost" in page_text(pg), 10, "the page to say the stream is lost")
+        assert "Live latency: n/a" in page_text(pg)
+        wait_for(lambda: not app.sim.snapshot().u.any(), 5, "the excitations to be released")
+        t_lost = app.sim.snapshot().t
+        assert t_lost > t_live and runner.is_alive()
+        wait_for(lambda: app.sim.snapshot().t > t_lost + 0.3, 10, "the simulation to go on without a stream")
+
+        source = ExcitationSource(stream, labels, values[::-1])      # a new source of that name
+        wait_for(lambda: np.array_equal(app.sim.snapshot().u, expected[::-1]), 20, "the new stream to be followed")
+        wait_for(lambda: "Live input (excitation): live" in page_text(pg), 10, "the page to show it live")
+    finally:
+        pg.close()
+        source.stop()
+        app.stop()
+        runner.join(15)
+    assert not runner.is_alive(), "the viewer did not stop"
+
+
+def page_labels(pg) -> list[str]:
+    return [x.strip() for x in pg.locator("label").all_inner_texts()]
+
+
+def test_live_options_are_checked_before_start(hand_fmu, hand_spec, tmp_path):
+    from handsim.viewer.__main__ import main
+
+    base = ["--fmu", str(hand_fmu), "--model", str(hand_spec[1]), "--port", str(free_port())]
+    for extra, words in ((["--live-emg", "x"], "--live-emg needs --live-map"),
+                         (["--live-excitation", "x", "--live-emg", "y"], "follow one stream"),
+                         (["--live-excitation", "x", "--live-map", "m.toml"], "--live-map is for --live-emg"),
+                         (["--live-emg", "x", "--live-map", str(tmp_path / "none.toml")], "--live-map: no file"),
+                         (["--live-excitation", "x", "--live-timeout", "0"], "--live-timeout must be > 0")):
+        p = subprocess.run([sys.executable, "-m", "handsim.viewer", *base, *extra], cwd=REPO, capture_output=True,
+                           text=True, timeout=60)
+        assert p.returncode == 2 and words in p.stderr, (extra, p.stderr)
 
 
 def test_catalog_finds_the_models_and_checks_their_fmus(tmp_path, hand_spec, hand_fmu):

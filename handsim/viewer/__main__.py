@@ -2,6 +2,7 @@
 
     python -m handsim.viewer [--host 127.0.0.1] [--port 8080] [--model hand24] [--fmu build/HandSim.fmu]
                      [--fmu-dir build] [--equilibria FILE] [--mesh-cell MM] [--verbose]
+                     [--live-excitation NAME | --live-emg NAME --live-map MAP] [--live-timeout S]
 
 Prints the URL and serves until Ctrl-C. Problems found before serving (a missing or
 invalid FMU, an FMU of another model, a busy port, a bad model or preset file) end it
@@ -11,6 +12,10 @@ The Model dropdown switches to any model of handsim/data/ whose FMU is in the FM
 directory (--fmu-dir, default build/: HandSim.fmu for hand24, HandSim<N>.fmu for N
 muscles) and matches its JSON; the others are listed as unavailable, with the command
 that builds their FMU. --fmu overrides the FMU of the start model only.
+
+Live mode (--live-excitation or --live-emg) follows a Lab Streaming Layer stream instead of
+the sliders (see handsim.viewer.live): the sliders show the stream's excitations, read-only,
+the latency is on screen, and the model stays the start model.
 """
 from __future__ import annotations
 
@@ -80,6 +85,17 @@ def parse_args(argv=None):
                          "(default: 1.0; 0 keeps the full meshes)")
     ap.add_argument("--verbose", action="store_true",
                     help="log the real-time factor and the frame rate once a second")
+    live = ap.add_argument_group("live mode (Lab Streaming Layer)")
+    live.add_argument("--live-excitation", metavar="NAME", default=None,
+                      help="follow the LSL stream named NAME of excitations (0..1; channels labelled with the "
+                           "model's muscle names, or one per muscle in the model's order)")
+    live.add_argument("--live-emg", metavar="NAME", default=None,
+                      help="follow the LSL EMG stream named NAME through handsim.emg's pipeline (needs --live-map)")
+    live.add_argument("--live-map", type=Path, default=None, metavar="MAP",
+                      help="channel map (.toml or .json) of the EMG stream: channels -> muscles")
+    live.add_argument("--live-timeout", type=float, default=0.5, metavar="S",
+                      help="a regular stream without samples for S seconds is lost: every excitation is "
+                           "released (default: 0.5)")
     return ap.parse_args(argv)
 
 
@@ -92,6 +108,7 @@ def prepare(args):
     from .fmu_runner import FmuOpenError, check_fmu_file
     from .models import Catalog, fmu_name, how_to_build
 
+    check_live(args)
     try:
         spec, model_path = read_model_file(args.model)
     except ModelFileError as exc:
@@ -127,8 +144,24 @@ def prepare(args):
     except FmuOpenError as exc:
         raise StartError(str(exc).replace(str(fmu_path), _shown(fmu_path))) from None
     opts = Options(host=args.host, port=args.port, fmu=Path(_shown(fmu_path)), model=args.model,
-                   mesh_cell=max(args.mesh_cell, 0.0) / 1000.0, verbose=args.verbose, fmu_dir=args.fmu_dir)
+                   mesh_cell=max(args.mesh_cell, 0.0) / 1000.0, verbose=args.verbose, fmu_dir=args.fmu_dir,
+                   live_excitation=args.live_excitation, live_emg=args.live_emg, live_map=args.live_map,
+                   live_timeout=args.live_timeout)
     return model, fmu, table, opts, catalog
+
+
+def check_live(args):
+    """Refuse live options that cannot work, before anything is loaded."""
+    if args.live_excitation and args.live_emg:
+        raise StartError("--live-excitation and --live-emg both given: follow one stream")
+    if args.live_emg and args.live_map is None:
+        raise StartError("--live-emg needs --live-map MAP (the channel map: EMG channels -> muscles)")
+    if args.live_map is not None and not args.live_emg:
+        raise StartError("--live-map is for --live-emg (an excitation stream needs no map)")
+    if args.live_map is not None and not args.live_map.is_file():
+        raise StartError(f"--live-map: no file {args.live_map}")
+    if not args.live_timeout > 0:
+        raise StartError(f"--live-timeout must be > 0 s, got {args.live_timeout}")
 
 
 def main(argv=None) -> int:
@@ -136,9 +169,13 @@ def main(argv=None) -> int:
     try:
         model, fmu, table, opts, catalog = prepare(args)
         from .app import App
+        from .live import LiveError
 
         try:
             app = App(opts, model, fmu, table, catalog)
+        except LiveError as exc:
+            fmu.close()
+            raise StartError(str(exc)) from None
         except OSError as exc:
             raise StartError(str(exc) if "pass --port" in str(exc) else
                              f"cannot serve on {args.host}:{args.port} ({exc}): pass --host/--port") from None

@@ -36,6 +36,10 @@ class Options:
     mesh_cell: float = 0.001        # m; 0: full-resolution meshes
     verbose: bool = False
     fmu_dir: Path | None = None     # where the other models' FMUs are (default: build/)
+    live_excitation: str | None = None   # live mode: the LSL excitation stream's name
+    live_emg: str | None = None          # live mode: the LSL EMG stream's name (with live_map)
+    live_map: Path | None = None
+    live_timeout: float = 0.5            # s without samples before a regular stream is lost
 
 
 class App:
@@ -48,6 +52,7 @@ class App:
 
         from .controls import Controls
         from .equilibria import Presets
+        from .live import Live
         from .models import Catalog
         from .readouts import StabilityThread
         from .scene import HandScene
@@ -55,7 +60,10 @@ class App:
 
         self.opts = opts
         self.model = model
+        self.live = Live.from_options(opts, model.muscle_names)    # LiveError: bad live options
         self.sim = Simulation(fmu)
+        if self.live is not None:
+            self.sim.follow(self.live.excitations)
         self.server = viser.ViserServer(host=opts.host, port=opts.port, label="handsim", verbose=False)
         if self.server.get_port() != opts.port:      # viser moves on to the next free port: we do not
             self.server.stop()
@@ -68,13 +76,16 @@ class App:
         self.scene = HandScene(self.server, handsim.Model(model.spec, model.path), opts.mesh_cell)
         self._switch_lock = threading.Lock()
         self._switch_to: str | None = None
+        # live mode keeps the start model: the stream is bound to its muscles
         self.controls = Controls(self.server, model, self.sim, self.presets, Path(opts.fmu).name,
-                                 models=self._choices(), on_model=self.request_switch)
+                                 models=None if self.live else self._choices(), on_model=self.request_switch,
+                                 live=self.live)
         self.controls.set_models(self._choices(), self._unavailable_note())
         self.stability = StabilityThread(handsim.Model(model.spec, model.path), self.sim,
                                          on_readout=self.controls.panel.show_stability,
                                          on_plot=self.controls.panel.show_plot)
         self.frames = 0
+        self._stop = threading.Event()
 
     @property
     def url(self) -> str:
@@ -187,6 +198,8 @@ class App:
         self.sim.start()
         self.stability.start()
         self.presets.start()
+        if self.live is not None:
+            self.live.start()
         print(f"handsim viewer: {self.url}  ({self.model.name}, {self.opts.fmu}, {self.scene.n_faces} triangles; "
               "Ctrl-C to stop)", flush=True)
         period = 1.0 / FRAME_RATE
@@ -194,7 +207,7 @@ class App:
         next_gui = next_log = last_log = next_scan = next_frame
         frames_log, stab_log = 0, 0
         try:
-            while True:
+            while not self._stop.is_set():
                 name = self._pending_switch()
                 if name is not None:
                     try:
@@ -224,7 +237,9 @@ class App:
                         print(f"t = {snap.t:7.2f} s  real-time factor {snap.rtf:5.2f}  frame rate "
                               f"{frames_log / dt:5.1f} fps  stability readouts {n_stab / dt:4.1f}/s  "
                               f"doStep {snap.step_ms:.2f} ms wall per {1000 * COMM_STEP:.0f} ms  "
-                              f"{'playing' if snap.playing else 'paused'}", flush=True)
+                              f"{'playing' if snap.playing else 'paused'}"
+                              + (f"  {self.live.readout()[1].split(' (')[0].lower()}" if self.live else ""),
+                              flush=True)
                     frames_log, stab_log, last_log = 0, self.stability.count, now
                     next_log = now + 1.0
                 next_frame += period
@@ -238,8 +253,14 @@ class App:
         finally:
             self.close()
 
+    def stop(self):
+        """Ask the frame loop to end (any thread); run() then closes everything."""
+        self._stop.set()
+
     def close(self):
         print("handsim viewer: stopping", file=sys.stderr, flush=True)
+        if self.live is not None:
+            self.live.stop()
         for presets in self._presets.values():
             presets.stop()
         self.stability.stop()

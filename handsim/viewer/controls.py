@@ -43,8 +43,11 @@ class Controls:
     `models` is [(label, name)] for the model dropdown (None: no dropdown); choosing a
     model calls on_model(name) (from viser's thread: the app switches in its own loop)."""
 
-    def __init__(self, server, model, sim, presets, fmu_name: str, models=None, on_model=None):
+    def __init__(self, server, model, sim, presets, fmu_name: str, models=None, on_model=None, live=None):
+        """`live` (viewer.live.Live): the excitations follow that stream; the sliders show them,
+        read-only."""
         self.server, self.model, self.sim, self.presets = server, model, sim, presets
+        self.live = live
         self._on_model = on_model
         self._model_message = ""
         self._labels: dict[str, str] = {}         # dropdown label -> model name
@@ -74,6 +77,9 @@ class Controls:
             self.speed = gui.add_dropdown("Speed", tuple(SPEEDS), initial_value="real time")
             self.status = gui.add_markdown("Status: starting")
             self.timing = gui.add_markdown("Simulated time: 0.00 s")
+            self.live_text = gui.add_markdown("") if live is not None else None
+        if live is not None:
+            self.excite.visible = False        # the stream sets the excitations (button groups cannot be disabled)
 
         self.run.on_click(self._on_run)
         self.excite.on_click(self._on_excite)
@@ -93,7 +99,8 @@ class Controls:
         gui.set_panel_label(f"handsim: {model.name}")
         self.header.content = (f"**{model.name}**: {model.nq} DoF, {model.nmus} muscles, stepped by `{fmu_name}` "
                                "through FMI 2.0 co-simulation. Base frame: z up along the forearm, x anterior.")
-        self.panel = ModelPanel(gui, model, sim, presets, digit=None if old is None else old.digit_value())
+        self.panel = ModelPanel(gui, model, sim, presets, digit=None if old is None else old.digit_value(),
+                                live=self.live is not None)
 
     def set_models(self, models, note: str = "", select: bool = True):
         """New dropdown choices [(label, name)] and the note under the dropdown; select:
@@ -166,6 +173,8 @@ class Controls:
                                  f"Real-time factor: {snap.rtf:.2f}",
                                  f"doStep: {snap.step_ms:.2f} ms wall time per "
                                  f"{1000 * COMM_STEP:.0f} ms simulated"))
+        if self.live is not None:
+            _set(self.live_text, _lines(*self.live.readout()))
         self.panel.refresh(snap)
 
 
@@ -173,8 +182,10 @@ class ModelPanel:
     """The folders of one model: stability and joint-angle readouts, posture presets,
     excitation sliders, fingertip force, activations. remove() takes them all away."""
 
-    def __init__(self, gui, model, sim, presets, digit: str | None = None):
+    def __init__(self, gui, model, sim, presets, digit: str | None = None, live: bool = False):
+        """live: the excitations come from a stream; the sliders only show them."""
         self.model, self.sim, self.presets = model, sim, presets
+        self.live = live
         self.removed = False
         self._last_u_rev = -1
         self._last_act = None
@@ -215,11 +226,14 @@ class ModelPanel:
         index = {n: i for i, n in enumerate(model.muscle_names)}
         order = [None] * model.nmus
         with folder("Excitations"):
+            if live:
+                gui.add_markdown("*Live mode: the excitations follow the stream; the sliders show them "
+                                 "(read-only).*")
             for group, muscles in muscle_groups(model.muscle_names).items():
                 with gui.add_folder(group.capitalize(), expand_by_default=True):
                     for name in muscles:
                         s = gui.add_slider(name, min=0.0, max=1.0, step=0.001, initial_value=0.0,
-                                           hint=f"excitation of {name} (0 to 1)")
+                                           hint=f"excitation of {name} (0 to 1)", disabled=live)
                         s.on_update(self._slider_handler(index[name]))
                         order[index[name]] = s
         self.sliders = order                 # in model order
@@ -308,10 +322,12 @@ class ModelPanel:
             return
         idx = self.digits.get(self.digit.value, [])
         _set(self.angles, _lines(*[f"{self.model.dof_names[i]}: {np.degrees(snap.q[i]):.1f}°" for i in idx]))
-        if snap.u_rev != self._last_u_rev and len(snap.u) == len(self.sliders):
+        if (snap.u_rev != self._last_u_rev or self.live) and len(snap.u) == len(self.sliders):
             self._last_u_rev = snap.u_rev
-            for s, v in zip(self.sliders, snap.u):
-                s.value = round(float(v), 6)
+            for s, v in zip(self.sliders, snap.u):   # live: also undo an edit in the number box
+                v = round(float(v), 6)
+                if s.value != v:
+                    s.value = v
         act = np.round(snap.activation, 2)
         if self._last_act is None or np.any(act != self._last_act):
             self._last_act = act

@@ -81,6 +81,7 @@ class Simulation:
         self._steps = 0
         self._seq = 0
         self._u_rev = 0                   # counts changes of the excitations not made by a slider
+        self._source = None               # live mode: a callable giving the excitations (viewer.live)
         self.fmu.reset(u=self._u, tip=self._tip)
         q, qd, a, f = self.fmu.outputs()
         self._snap = self._snapshot(q, qd, a, f, self._u)
@@ -98,9 +99,23 @@ class Simulation:
             self._thread.join(timeout=5)
         self.fmu.close()
 
+    def follow(self, source):
+        """Live mode: take the excitations from source() (an array, one per muscle) before
+        every step, in place of the sliders and the paper's test (None: back to the sliders)."""
+        with self._lock:
+            self._source = source
+            self._paper_t0 = None
+        self._wake.set()
+
+    @property
+    def following(self) -> bool:
+        return self._source is not None
+
     def set_excitation(self, i: int, value: float):
         """One excitation, from its slider (this stops the paper's test if it runs)."""
         with self._lock:
+            if self._source is not None:          # live mode: the stream sets them
+                return
             self._u[i] = min(max(float(value), 0.0), 1.0)
             if self._paper_t0 is not None:
                 self._paper_t0, self._note = None, "paper test stopped by a slider"
@@ -147,8 +162,10 @@ class Simulation:
         self._request(("state", np.asarray(x, float), np.asarray(u, float), label))
 
     def paper_test(self):
-        """Reset to the start posture and play the paper's ramp-hold-release test."""
-        self._request(("paper",))
+        """Reset to the start posture and play the paper's ramp-hold-release test (not in
+        live mode)."""
+        if self._source is None:
+            self._request(("paper",))
 
     def _request(self, action):
         with self._lock:
@@ -227,9 +244,17 @@ class Simulation:
             self._publish(u)
 
     def _inputs(self):
-        """Excitations for the next step (the paper's test overrides the sliders)."""
+        """Excitations for the next step (the paper's test overrides the sliders, a live
+        stream overrides both)."""
+        source = self._source
+        live = None if source is None else np.clip(np.asarray(source(), float), 0.0, 1.0)
         with self._lock:
-            if self._paper_t0 is not None:
+            if live is not None:
+                self._paper_t0 = None
+                if np.any(self._u != live):
+                    self._u[:] = live
+                    self._u_rev += 1
+            elif self._paper_t0 is not None:
                 tp = self.fmu.time - self._paper_t0
                 if tp > PAPER_TEST[2]:
                     self._paper_t0 = None
