@@ -29,6 +29,12 @@ def main(argv=None) -> int:
     with open(tmp, "w") as f:
         f.write(text)
     os.replace(tmp, out)
+    if not args.out:                      # the drawable paths, in their own file beside it
+        from .path_points import write as write_paths
+
+        paths = write_paths(args.model)
+        if not args.quiet:
+            print(f"wrote {paths}")
     if not args.quiet:
         for block in (tables.posture(mj), tables.inertia_table(mj), tables.fit_table(mj),
                       tables.table2(mj), physiology_report.muscle_table(mj),
