@@ -87,7 +87,7 @@ def wrap_circle(e0, e1, r, side=None):
         t1 = np.array([e1[0] * r * r - sgn * r * e1[1] * s1, e1[1] * r * r + sgn * r * e1[0] * s1]) / n1
         if side is not None:
             m = t0 + t1
-            score = (m / max(np.linalg.norm(m), _TINY)) @ side
+            score = (m / max(_norm(m), _TINY)) @ side
         else:
             score = -((t0 - t1) @ (t0 - t1))
         if _segments_cross(e0, t0, e1, t1):
@@ -145,33 +145,41 @@ def wrap_inside(e0, e1, r):
     return t, t, 0.0
 
 
+def _norm(v) -> float:
+    return math.sqrt(float(v @ v))
+
+
+def _cross(a, b) -> np.ndarray:
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
+
+
 def wrap_points(x0, x1, centre, R, radius, cylinder: bool, side=None):
     """The wrapped part of the path from x0 to x1 (3D, base frame) around a sphere or a
     cylinder (z axis of R) at `centre`: the points on the surface from the first tangent
     point to the second (k, 3), or None if the path is straight."""
     p0, p1 = R.T @ (x0 - centre), R.T @ (x1 - centre)
-    if np.linalg.norm(p0) < _TINY or np.linalg.norm(p1) < _TINY:
+    if _norm(p0) < _TINY or _norm(p1) < _TINY:
         return None
     if cylinder:
         ax0, ax1 = np.array([1.0, 0, 0]), np.array([0, 1.0, 0])
     else:
-        ax0 = p0 / np.linalg.norm(p0)
-        normal = np.cross(p0, p1)
-        if np.linalg.norm(normal) < _TINY:
+        ax0 = p0 / _norm(p0)
+        normal = _cross(p0, p1)
+        if _norm(normal) < _TINY:
             i = int(np.argmax(np.abs(ax0)))
             other = np.ones(3)
             other[i] = 0.0
-            normal = np.cross(ax0, other)
-        normal /= np.linalg.norm(normal)
-        ax1 = np.cross(normal, ax0)
-        ax1 /= np.linalg.norm(ax1)
+            normal = _cross(ax0, other)
+        normal = normal / _norm(normal)
+        ax1 = _cross(normal, ax0)
+        ax1 = ax1 / _norm(ax1)
     d0, d1 = np.array([p0 @ ax0, p0 @ ax1]), np.array([p1 @ ax0, p1 @ ax1])
     sd = None
     if side is not None:
         s = R.T @ (side - centre)
-        inside = np.linalg.norm(s) < radius              # MuJoCo's test: the 3D distance
+        inside = _norm(s) < radius              # MuJoCo's test: the 3D distance
         sd = np.array([s @ ax0, s @ ax1])
-        sd = sd / max(np.linalg.norm(sd), _TINY) * radius
+        sd = sd / max(_norm(sd), _TINY) * radius
     w = wrap_inside(d0, d1, radius) if side is not None and inside else wrap_circle(d0, d1, radius, sd)
     if w is None:
         return None
@@ -182,7 +190,7 @@ def wrap_points(x0, x1, centre, R, radius, cylinder: bool, side=None):
     pts2 = np.stack([c * t0[0] - s_ * t0[1], s_ * t0[0] + c * t0[1]], axis=1)
     local = pts2[:, :1] * ax0 + pts2[:, 1:] * ax1
     if cylinder:
-        l0, l1 = np.linalg.norm(d0 - t0), np.linalg.norm(d1 - t1)
+        l0, l1 = _norm(d0 - t0), _norm(d1 - t1)
         arc = abs(ang) * radius
         total = l0 + arc + l1
         z = p0[2] + (p1[2] - p0[2]) * (l0 + arc * np.linspace(0.0, 1.0, n)) / total
@@ -192,45 +200,82 @@ def wrap_points(x0, x1, centre, R, radius, cylinder: bool, side=None):
 
 
 class MuscleGeometry:
-    """Polylines of every muscle at a posture, from a path file (see load_paths)."""
+    """Polylines of every muscle at a posture, from a path file (see load_paths).
+
+    Every site and surface of every muscle is placed in one vectorised step per posture
+    (the viewer calls this each frame); only the wraps are computed one by one."""
 
     def __init__(self, model, data: dict | None = None):
         self.model = model
         data = data if data is not None else load_paths(model.name, model.muscle_names)
         self.names = [m["name"] for m in data["muscles"]]
         self.paths = data["muscles"]
+        self.bodies = [b["name"] for b in model.spec.get("bodies", [])]
+        slot = {name: i + 1 for i, name in enumerate(self.bodies)}    # 0: the base frame
+
+        def slot_of(body):
+            if body is not None and body not in slot:
+                raise PathFileError(f"the path file names body {body!r}, which the model does not have")
+            return 0 if body is None else slot[body]
+
+        points, bodies = [], []          # every site, side site and surface centre
+        rots, rot_bodies = [], []        # every surface's axes
+        self.plan = []                   # per muscle: [("site", i) | ("wrap", centre i, rot i, side i, r, cyl)]
+        for m in self.paths:
+            steps, pending = [], None
+            for el in m["path"]:
+                if el["kind"] == "site":
+                    points.append(el["pos"])
+                    bodies.append(slot_of(el["body"]))
+                    if pending is not None:
+                        steps.append(pending)
+                    steps.append(("site", len(points) - 1))
+                    pending = None
+                else:
+                    points.append(el["pos"])
+                    bodies.append(slot_of(el["body"]))
+                    c = len(points) - 1
+                    rots.append(np.asarray(el["rot"], float).reshape(3, 3))
+                    rot_bodies.append(slot_of(el["body"]))
+                    side = None
+                    if el.get("side") is not None:
+                        points.append(el["side"]["pos"])
+                        bodies.append(slot_of(el["side"]["body"]))
+                        side = len(points) - 1
+                    pending = ("wrap", c, len(rots) - 1, side, float(el["radius"]), el["kind"] == "cylinder")
+            self.plan.append(steps)
+        self._pos = np.asarray(points, float)
+        self._body = np.asarray(bodies, int)
+        self._rot = np.asarray(rots, float).reshape(-1, 3, 3)
+        self._rot_body = np.asarray(rot_bodies, int)
 
     def polylines(self, q) -> list[np.ndarray]:
         """One (k, 3) array of points in the base frame per muscle, at joint angles q."""
         poses = self.model.body_poses(q)
-
-        def place(body, pos):
-            if body is None:
-                return np.asarray(pos, float)
-            p, R = poses[body]
-            return p + R @ np.asarray(pos, float)
-
+        P = np.zeros((len(self.bodies) + 1, 3))
+        R = np.empty((len(self.bodies) + 1, 3, 3))
+        R[0] = np.eye(3)
+        for i, name in enumerate(self.bodies):
+            P[i + 1], R[i + 1] = poses[name]
+        world = P[self._body] + np.einsum("nij,nj->ni", R[self._body], self._pos)
+        axes = np.einsum("nij,njk->nik", R[self._rot_body], self._rot)
         out = []
-        for m in self.paths:
+        for steps in self.plan:
             pts = []
-            pending = None                      # a surface between the last site and the next
-            for el in m["path"]:
-                if el["kind"] == "site":
-                    x = place(el["body"], el["pos"])
+            pending = None
+            for st in steps:
+                if st[0] == "site":
+                    x = world[st[1]]
                     if pending is not None and pts:
-                        bp, bR = (np.zeros(3), np.eye(3)) if pending["body"] is None else poses[pending["body"]]
-                        centre = bp + bR @ np.asarray(pending["pos"], float)
-                        R = bR @ np.asarray(pending["rot"], float).reshape(3, 3)
-                        side = (None if pending.get("side") is None else
-                                place(pending["side"]["body"], pending["side"]["pos"]))
-                        w = wrap_points(pts[-1], x, centre, R, pending["radius"],
-                                        pending["kind"] == "cylinder", side)
+                        _, c, r_i, side, radius, cyl = pending
+                        w = wrap_points(pts[-1], x, world[c], axes[r_i], radius, cyl,
+                                        None if side is None else world[side])
                         if w is not None:
                             pts.extend(w)
                     pts.append(x)
                     pending = None
                 else:
-                    pending = el
+                    pending = st
             out.append(np.array(pts))
         return out
 

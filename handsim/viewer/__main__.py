@@ -85,6 +85,8 @@ def parse_args(argv=None):
                          "(default: 1.0; 0 keeps the full meshes)")
     ap.add_argument("--verbose", action="store_true",
                     help="log the real-time factor and the frame rate once a second")
+    ap.add_argument("--record-dir", type=Path, default=Path("build/recordings"), metavar="DIR",
+                    help="where the Recording panel's Export writes its .mot and CSV (default: build/recordings)")
     live = ap.add_argument_group("live mode (Lab Streaming Layer)")
     live.add_argument("--live-excitation", metavar="NAME", default=None,
                       help="follow the LSL stream named NAME of excitations (0..1; channels labelled with the "
@@ -146,7 +148,7 @@ def prepare(args):
     opts = Options(host=args.host, port=args.port, fmu=Path(_shown(fmu_path)), model=args.model,
                    mesh_cell=max(args.mesh_cell, 0.0) / 1000.0, verbose=args.verbose, fmu_dir=args.fmu_dir,
                    live_excitation=args.live_excitation, live_emg=args.live_emg, live_map=args.live_map,
-                   live_timeout=args.live_timeout)
+                   live_timeout=args.live_timeout, record_dir=args.record_dir)
     return model, fmu, table, opts, catalog
 
 

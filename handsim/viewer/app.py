@@ -20,6 +20,8 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
+
 from .simulation import COMM_STEP, SPEEDS
 
 FRAME_RATE = 30.0      # scene updates per second (at most: unchanged frames are not sent)
@@ -40,6 +42,26 @@ class Options:
     live_emg: str | None = None          # live mode: the LSL EMG stream's name (with live_map)
     live_map: Path | None = None
     live_timeout: float = 0.5            # s without samples before a regular stream is lost
+    record_dir: Path = Path("build/recordings")   # where Export writes recordings
+
+
+@dataclass
+class ModelParts:
+    """What the panel shows of one model beside the simulation: its muscles in the scene,
+    the plots' history, the recording."""
+    muscles: object
+    history: object
+    recording: object
+    record_dir: Path
+
+    @classmethod
+    def make(cls, server, model, record_dir):
+        from .muscles import MuscleLines
+        from .plots import History
+        from .recording import Recording
+
+        return cls(MuscleLines(server, model), History(), Recording(model.dof_names, model.muscle_names),
+                   Path(record_dir))
 
 
 class App:
@@ -74,18 +96,25 @@ class App:
         self.presets = Presets(model, table=preset_table)
         self._presets = {model.name: self.presets}
         self.scene = HandScene(self.server, handsim.Model(model.spec, model.path), opts.mesh_cell)
+        self.parts = ModelParts.make(self.server, handsim.Model(model.spec, model.path), opts.record_dir)
+        self.sim.record(self.parts.recording)
         self._switch_lock = threading.Lock()
         self._switch_to: str | None = None
         # live mode keeps the start model: the stream is bound to its muscles
         self.controls = Controls(self.server, model, self.sim, self.presets, Path(opts.fmu).name,
                                  models=None if self.live else self._choices(), on_model=self.request_switch,
-                                 live=self.live)
+                                 live=self.live, parts=self.parts)
         self.controls.set_models(self._choices(), self._unavailable_note())
         self.stability = StabilityThread(handsim.Model(model.spec, model.path), self.sim,
-                                         on_readout=self.controls.panel.show_stability,
-                                         on_plot=self.controls.panel.show_plot)
+                                         on_readout=self._on_stability, on_plot=self.controls.panel.show_plot)
         self.frames = 0
         self._stop = threading.Event()
+
+    def _on_stability(self, r):
+        """A stability readout (from the stability thread): the panel and the MRE plot."""
+        self.controls.show_stability(r)
+        if not r.error:
+            self.parts.history.add_mre(r.t, r.mre)
 
     @property
     def url(self) -> str:
@@ -179,12 +208,14 @@ class App:
             self.scene.remove()
             self.scene = HandScene(self.server, handsim.Model(model.spec, model.path), self.opts.mesh_cell)
             scene = "scene rebuilt"
+        self.parts.muscles.remove()
+        self.parts = ModelParts.make(self.server, handsim.Model(model.spec, model.path), self.opts.record_dir)
+        sim.record(self.parts.recording)
         self.model, self.sim, self.presets = model, sim, presets
-        self.controls.set_model(model, sim, presets, entry.fmu_path.name)
+        self.controls.set_model(model, sim, presets, entry.fmu_path.name, parts=self.parts)
         self.controls.model_message("")
         self.stability = StabilityThread(handsim.Model(model.spec, model.path), sim,
-                                         on_readout=self.controls.panel.show_stability,
-                                         on_plot=self.controls.panel.show_plot)
+                                         on_readout=self._on_stability, on_plot=self.controls.panel.show_plot)
         sim.start()
         self.stability.start()
         self._refresh_models()
@@ -205,7 +236,7 @@ class App:
         period = 1.0 / FRAME_RATE
         next_frame = time.perf_counter()
         next_gui = next_log = last_log = next_scan = next_frame
-        frames_log, stab_log = 0, 0
+        frames_log, stab_log, hist_log = 0, 0, 0
         try:
             while not self._stop.is_set():
                 name = self._pending_switch()
@@ -220,7 +251,18 @@ class App:
                     stab_log, next_frame = self.stability.count, time.perf_counter()
                 snap = self.sim.snapshot()
                 tip, force = self.controls.tip_force()
-                if self.scene.update(snap.q, tip, force):     # only frames that changed are sent
+                replay = self.controls.panel.replay_state()
+                if replay is None:
+                    q, act, mus_force = snap.q, snap.activation, snap.force
+                    self.parts.history.add(snap)
+                else:                                       # the time slider poses the hand
+                    q, act, mus_force = replay[0], replay[1], replay[2]
+                    act = np.zeros(len(snap.activation)) if act is None else act
+                    mus_force = np.zeros(len(snap.force)) if mus_force is None else mus_force
+                    tip = None
+                changed = self.scene.update(q, tip, force)
+                changed |= self.parts.muscles.update(q, act, mus_force)
+                if changed:                                 # only frames that changed are sent
                     self.frames += 1
                     frames_log += 1
                 now = time.perf_counter()
@@ -236,11 +278,14 @@ class App:
                         n_stab = self.stability.count - stab_log
                         print(f"t = {snap.t:7.2f} s  real-time factor {snap.rtf:5.2f}  frame rate "
                               f"{frames_log / dt:5.1f} fps  stability readouts {n_stab / dt:4.1f}/s  "
+                              f"muscles {'on' if self.parts.muscles.visible else 'off'}, "
+                              f"plots {self.parts.history.count - hist_log} samples  "
                               f"doStep {snap.step_ms:.2f} ms wall per {1000 * COMM_STEP:.0f} ms  "
                               f"{'playing' if snap.playing else 'paused'}"
                               + (f"  {self.live.readout()[1].split(' (')[0].lower()}" if self.live else ""),
                               flush=True)
                     frames_log, stab_log, last_log = 0, self.stability.count, now
+                    hist_log = self.parts.history.count
                     next_log = now + 1.0
                 next_frame += period
                 delay = next_frame - time.perf_counter()

@@ -22,8 +22,10 @@ from .simulation import COMM_STEP, SPEEDS
 LOCAL_NOTE = ("Linearization at the current state. At an equilibrium these are the paper's "
               "eigenvalues (eq 9-10); away from an equilibrium this linearization is only local: it "
               "describes the motion near the current state for a short time.")
-PATHS_NOTE = ("Muscle paths are not drawn: the model gives each muscle's length as a polynomial of "
-              "the joint angles (eq 5), without path points. Activations are shown here as bars.")
+COLOR_NOTE = ("Muscles are drawn along myo-sim's paths (sites and wrapping surfaces), coloured by activation "
+              "from blue (0) to red (1), darker the less force they make. The simulation itself uses each "
+              "muscle's length as a polynomial of the joint angles (eq 5); the drawn paths have that length "
+              "within 2 mm.")
 TIP_RANGE = 20.0   # N
 
 
@@ -43,11 +45,13 @@ class Controls:
     `models` is [(label, name)] for the model dropdown (None: no dropdown); choosing a
     model calls on_model(name) (from viser's thread: the app switches in its own loop)."""
 
-    def __init__(self, server, model, sim, presets, fmu_name: str, models=None, on_model=None, live=None):
+    def __init__(self, server, model, sim, presets, fmu_name: str, models=None, on_model=None, live=None,
+                 parts=None):
         """`live` (viewer.live.Live): the excitations follow that stream; the sliders show them,
         read-only."""
         self.server, self.model, self.sim, self.presets = server, model, sim, presets
         self.live = live
+        self.parts = parts          # ModelParts of the model (muscles, history, recording, record_dir)
         self._on_model = on_model
         self._model_message = ""
         self._labels: dict[str, str] = {}         # dropdown label -> model name
@@ -88,19 +92,21 @@ class Controls:
         self.set_model(model, sim, presets, fmu_name)
 
     # --- the model ---------------------------------------------------------------------
-    def set_model(self, model, sim, presets, fmu_name: str):
+    def set_model(self, model, sim, presets, fmu_name: str, parts=None):
         """Show `model` (stepped by `sim`): header, and a new ModelPanel in place of the
         old one. Call from the app's loop (not concurrently with refresh())."""
         old = self.panel
         if old is not None:
             old.remove()
         self.model, self.sim, self.presets = model, sim, presets
+        if parts is not None:
+            self.parts = parts
         gui = self.server.gui
         gui.set_panel_label(f"handsim: {model.name}")
         self.header.content = (f"**{model.name}**: {model.nq} DoF, {model.nmus} muscles, stepped by `{fmu_name}` "
                                "through FMI 2.0 co-simulation. Base frame: z up along the forearm, x anterior.")
         self.panel = ModelPanel(gui, model, sim, presets, digit=None if old is None else old.digit_value(),
-                                live=self.live is not None)
+                                live=self.live is not None, parts=self.parts)
 
     def set_models(self, models, note: str = "", select: bool = True):
         """New dropdown choices [(label, name)] and the note under the dropdown; select:
@@ -182,10 +188,15 @@ class ModelPanel:
     """The folders of one model: stability and joint-angle readouts, posture presets,
     excitation sliders, fingertip force, activations. remove() takes them all away."""
 
-    def __init__(self, gui, model, sim, presets, digit: str | None = None, live: bool = False):
-        """live: the excitations come from a stream; the sliders only show them."""
+    def __init__(self, gui, model, sim, presets, digit: str | None = None, live: bool = False, parts=None):
+        """live: the excitations come from a stream; the sliders only show them. parts:
+        the model's muscle lines, plot history and recording (None: no muscles, plots, recording)."""
         self.model, self.sim, self.presets = model, sim, presets
         self.live = live
+        self.parts = parts
+        self.plots = None
+        self.replay = None                   # a recording.Replay while replaying
+        self._record_message = ""
         self.removed = False
         self._last_u_rev = -1
         self._last_act = None
@@ -257,8 +268,98 @@ class ModelPanel:
 
         with folder("Activations", expand_by_default=False):
             self.activations = gui.add_markdown("")
-            gui.add_markdown(f"*{PATHS_NOTE}*")
+        if parts is not None:
+            self._add_muscles(gui, folder)
+            self._add_plots(gui, folder)
+            self._add_recording(gui, folder)
         self._tip_state = (None, None) if self.tip is None else (self.tip.value, np.zeros(3))
+
+    # --- muscles, plots, recording ------------------------------------------------------
+    def _add_muscles(self, gui, folder):
+        lines = self.parts.muscles
+        with folder("Muscles"):
+            self.show_muscles = gui.add_checkbox("Show muscles", initial_value=lines.visible,
+                                                 disabled=lines.geometry is None)
+            self.muscle_pick = gui.add_dropdown("Muscle", ("none", *self.model.muscle_names), initial_value="none",
+                                                hint="pick a muscle: it is drawn thicker and its values shown")
+            self.muscle_info = gui.add_markdown("")
+            gui.add_markdown(f"*{COLOR_NOTE}*" if lines.problem is None else f"*Muscles not drawn: {lines.problem}*")
+        self.show_muscles.on_update(lambda e: None if self.removed else lines.set_visible(e.target.value))
+        self.muscle_pick.on_update(lambda e: None if self.removed else lines.pick(e.target.value))
+
+    def _add_plots(self, gui, folder):
+        from .plots import Plots
+
+        f = folder("Plots")
+        with f:
+            self.plots = Plots(gui, f, self.model, muscle_groups(self.model.muscle_names), self.digits,
+                               self.parts.history)
+            gui.add_markdown("*The last 10 s of simulated time; the digit is the one chosen under Joint angles.*")
+
+    def _add_recording(self, gui, folder):
+        with folder("Recording", expand_by_default=False):
+            self.record_buttons = gui.add_button_group("Record", ("Start", "Stop", "Export"),
+                                                       hint="record every 10 ms step; Export writes a .mot "
+                                                            "(OpenSim, degrees) and a CSV (every column)")
+            self.record_status = gui.add_markdown("Recording: none")
+            self.replay_file = gui.add_text("Replay file", initial_value="",
+                                            hint="a .mot or the CSV of an export (the last export by default)")
+            self.replay_buttons = gui.add_button_group("Replay", ("Load", "Back to live"))
+            self.replay_time = gui.add_slider("Replay time (s)", min=0.0, max=1.0, step=0.01, initial_value=0.0,
+                                              disabled=True)
+        self.record_buttons.on_click(self._on_record)
+        self.replay_buttons.on_click(self._on_replay)
+
+    def _on_record(self, event):
+        if self.removed:
+            return
+        rec, what = self.parts.recording, event.target.value
+        if what == "Start":
+            rec.start()
+            self._record_message = ""
+        elif what == "Stop":
+            rec.stop()
+        else:
+            from handsim.motion_files import MotionFileError
+
+            rec.stop()
+            try:
+                mot, csv = rec.export(self.parts.record_dir)
+            except (MotionFileError, OSError) as exc:
+                self._record_message = f"Export failed: {exc}"
+                return
+            self.replay_file.value = str(mot)
+            self._record_message = f"Exported: {mot} and {csv.name}"
+
+    def _on_replay(self, event):
+        if self.removed:
+            return
+        if event.target.value == "Back to live":
+            self.replay = None
+            self.replay_time.disabled = True
+            return
+        from handsim.motion_files import MotionFileError
+
+        from .recording import Replay
+
+        try:
+            rp = Replay(self.replay_file.value.strip(), self.model.dof_names, self.model.muscle_names)
+        except (MotionFileError, OSError) as exc:
+            self._record_message = f"Cannot replay: {exc}"
+            return
+        self.sim.play(False)
+        self.replay_time.min, self.replay_time.max = rp.t0, max(rp.t1, rp.t0 + 0.01)
+        self.replay_time.value = rp.t0
+        self.replay_time.disabled = False
+        self.replay = rp
+        self._record_message = f"Replaying {rp.path.name} ({len(rp.t)} samples, {rp.t1 - rp.t0:.2f} s)"
+
+    def replay_state(self):
+        """(q, activation, force, excitation) of the replay at its slider's time, or None."""
+        rp = self.replay
+        if rp is None or self.removed:
+            return None
+        return rp.at(self.replay_time.value)
 
     def remove(self):
         """Take the folders (and everything in them) off the page; the callbacks of this
@@ -321,7 +422,9 @@ class ModelPanel:
         if self.removed:
             return
         idx = self.digits.get(self.digit.value, [])
-        _set(self.angles, _lines(*[f"{self.model.dof_names[i]}: {np.degrees(snap.q[i]):.1f}°" for i in idx]))
+        rp = self.replay_state()
+        q = snap.q if rp is None else rp[0]                # a replay shows its own posture
+        _set(self.angles, _lines(*[f"{self.model.dof_names[i]}: {np.degrees(q[i]):.1f}°" for i in idx]))
         if (snap.u_rev != self._last_u_rev or self.live) and len(snap.u) == len(self.sliders):
             self._last_u_rev = snap.u_rev
             for s, v in zip(self.sliders, snap.u):   # live: also undo an edit in the number box
@@ -333,6 +436,8 @@ class ModelPanel:
             self._last_act = act
             rows = [f"{n:<6} {'#' * int(round(20 * a)):<20} {a:4.2f}" for n, a in zip(self.model.muscle_names, act)]
             self.activations.content = "```\n" + "\n".join(rows) + "\n```"
+        if self.parts is not None:
+            self._refresh_parts(snap)
         p = self.presets
         if not p.postures:
             text = "Presets: this model has no named postures."
@@ -343,6 +448,29 @@ class ModelPanel:
         if self._preset_message:
             text += "  \n" + self._preset_message
         _set(self.preset_status, text)
+
+    def _refresh_parts(self, snap):
+        lines = self.parts.muscles
+        k = lines.picked
+        if k is None:
+            _set(self.muscle_info, "Picked muscle: none")
+        else:
+            rp = self.replay_state()
+            u, a, f = (snap.u, snap.activation, snap.force) if rp is None else (rp[3], rp[1], rp[2])
+            val = (lambda v: "n/a" if v is None else f"{v[k]:.3f}")
+            _set(self.muscle_info, _lines(f"Picked muscle: {self.model.muscle_names[k]}",
+                                          f"Excitation: {val(u)}", f"Activation: {val(a)}",
+                                          "Force: n/a" if f is None else f"Force: {f[k]:.1f} N"))
+        if self.plots is not None:
+            self.plots.refresh(self.digit.value)
+        rec = self.parts.recording
+        state = (f"Recording: {len(rec)} steps ({rec.duration:.2f} s)" + (" ..." if rec.active else "")
+                 if len(rec) or rec.active else "Recording: none")
+        if self.replay is not None:
+            state += f"  \nReplay at t = {self.replay_time.value:.2f} s"
+        if self._record_message:
+            state += "  \n" + self._record_message
+        _set(self.record_status, state)
 
     def show_stability(self, r):
         if self.removed:

@@ -82,6 +82,7 @@ class Simulation:
         self._seq = 0
         self._u_rev = 0                   # counts changes of the excitations not made by a slider
         self._source = None               # live mode: a callable giving the excitations (viewer.live)
+        self._recorder = None             # called with each stepped Snapshot while recording
         self.fmu.reset(u=self._u, tip=self._tip)
         q, qd, a, f = self.fmu.outputs()
         self._snap = self._snapshot(q, qd, a, f, self._u)
@@ -106,6 +107,11 @@ class Simulation:
             self._source = source
             self._paper_t0 = None
         self._wake.set()
+
+    def record(self, recorder):
+        """Call recorder(snapshot) after every communication step from now on (None: stop)."""
+        with self._lock:
+            self._recorder = recorder
 
     @property
     def following(self) -> bool:
@@ -339,5 +345,8 @@ class Simulation:
                     while len(self._history) > 2 and now - self._history[0][0] > 1.0:
                         self._history.popleft()
             self._publish(u)
+            recorder = self._recorder
+            if ok and recorder is not None:
+                recorder(self._snap)
             if speed is None:
                 time.sleep(0)                       # let the other threads run

@@ -1,0 +1,97 @@
+"""The muscles in the scene: each muscle's path (handsim.muscle_geometry: myo-sim's sites and
+wrapping surfaces posed by the model's kinematics) drawn as a polyline, coloured by its
+activation from blue (0) to red (1), OpenSim's convention, and darker the less force it
+makes (brightness from 45 % at no force to 100 % at F_max). All muscles are one
+line-segment node, so a frame is one message whatever the number of muscles; the picked
+muscle is drawn again, thicker, in a node of its own.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+BLUE = np.array([40.0, 90.0, 235.0])
+RED = np.array([225.0, 30.0, 30.0])
+THICKNESS = 0.0018           # m
+PICKED_THICKNESS = 0.0045    # m
+DIM = 0.45                   # brightness at zero force
+
+
+def muscle_colors(activation, force, f_max) -> np.ndarray:
+    """RGB (n, 3) 0..255: blue -> red by activation, brightness by force / F_max."""
+    a = np.clip(np.asarray(activation, float), 0.0, 1.0)[:, None]
+    rel = np.clip(np.asarray(force, float) / np.asarray(f_max, float), 0.0, 1.0)[:, None]
+    return ((1.0 - a) * BLUE + a * RED) * (DIM + (1.0 - DIM) * rel)
+
+
+class MuscleLines:
+    """update(q, activation, force) poses and colours every muscle (from the frame loop)."""
+
+    def __init__(self, server, model):
+        from handsim.muscle_geometry import MuscleGeometry, PathFileError
+
+        self.server, self.model = server, model
+        self.names = list(model.muscle_names)
+        self.f_max = np.array([m["f_max"] for m in model.spec["muscles"]], float)
+        self.problem = None
+        try:
+            self.geometry = MuscleGeometry(model)
+        except PathFileError as exc:
+            self.geometry, self.problem = None, str(exc)
+        self.visible = self.geometry is not None
+        self.picked: int | None = None
+        self._last = None
+        self.colors = np.zeros((len(self.names), 3))
+        self.lines: list[np.ndarray] = []
+        empty = np.zeros((1, 2, 3), np.float32)
+        self._node = server.scene.add_line_segments("/muscles", points=empty, colors=(0, 0, 0),
+                                                    thickness=THICKNESS, visible=False)
+        self._pick = server.scene.add_line_segments("/muscle_picked", points=empty, colors=(0, 0, 0),
+                                                    thickness=PICKED_THICKNESS, visible=False)
+
+    def remove(self):
+        for h in (self._node, self._pick):
+            try:
+                h.remove()
+            except Exception:  # noqa: BLE001 - already gone
+                pass
+
+    def set_visible(self, visible: bool):
+        self.visible = bool(visible) and self.geometry is not None
+        self._last = None
+
+    def pick(self, name: str | None):
+        self.picked = self.names.index(name) if name in self.names else None
+        self._last = None
+
+    def update(self, q, activation, force) -> bool:
+        """Pose and colour the muscles; False if nothing changed (nothing is sent then)."""
+        if self.geometry is None:
+            return False
+        key = (np.asarray(q, float).tobytes(), np.asarray(activation).tobytes(), np.asarray(force).tobytes(),
+               self.visible, self.picked)
+        if key == self._last:
+            return False
+        self._last = key
+        if not self.visible:
+            with self.server.atomic():
+                self._node.visible = self._pick.visible = False
+            return True
+        self.lines = self.geometry.polylines(q)
+        self.colors = muscle_colors(activation, force, self.f_max)
+        segs = [np.stack([p[:-1], p[1:]], axis=1) for p in self.lines]
+        cols = np.concatenate([np.repeat(c[None, :], len(s), axis=0) for c, s in zip(self.colors, segs)])
+        points = np.concatenate(segs).astype(np.float32)
+        seg_colors = np.repeat(cols[:, None, :], 2, axis=1).astype(np.uint8)
+        with self.server.atomic():
+            self._node.points = points
+            self._node.colors = seg_colors
+            self._node.visible = True
+            if self.picked is not None:
+                s = segs[self.picked]
+                self._pick.points = s.astype(np.float32)
+                self._pick.colors = np.repeat(self.colors[self.picked][None, None, :], len(s) * 2,
+                                              axis=0).reshape(len(s), 2, 3).astype(np.uint8)
+                self._pick.visible = True
+            elif self._pick.visible:
+                self._pick.visible = False
+        return True
