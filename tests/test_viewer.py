@@ -98,12 +98,18 @@ def fmu_dir(hand_spec, hand_fmu, tmp_path_factory) -> Path:
 
 
 @pytest.fixture(scope="module")
-def viewer(hand_spec, hand_fmu, fmu_dir, presets):
+def record_dir(tmp_path_factory) -> Path:
+    return tmp_path_factory.mktemp("recordings")
+
+
+@pytest.fixture(scope="module")
+def viewer(hand_spec, hand_fmu, fmu_dir, presets, record_dir):
     """(URL, log lines) of a running viewer; at the end it must stop cleanly on Ctrl-C."""
     port = free_port()
     env = dict(os.environ, PYTHONUNBUFFERED="1")
     proc = subprocess.Popen([sys.executable, "-m", "handsim.viewer", "--port", str(port), "--fmu", str(hand_fmu),
-                             "--fmu-dir", str(fmu_dir), "--model", str(hand_spec[1]), "--verbose"], cwd=REPO, env=env,
+                             "--fmu-dir", str(fmu_dir), "--model", str(hand_spec[1]), "--verbose",
+                             "--record-dir", str(record_dir)], cwd=REPO, env=env,
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     lines: list[str] = []
     found = threading.Event()
@@ -258,6 +264,104 @@ def test_flexor_slider_flexes_the_finger_and_moves_the_eigenvalues(page, viewer,
     set_slider(page, "FDPM", 0.0)
     log = "\n".join(viewer[1])
     assert re.search(r"real-time factor +\d", log) and "fps" in log   # --verbose
+    assert re.search(r"muscles on, plots \d+ samples", log)
+
+
+def canvas_colors(pg):
+    """(muscle-blue, muscle-red) pixel counts of the 3D view."""
+    import io
+
+    from matplotlib import image
+
+    rgb = image.imread(io.BytesIO(pg.locator("canvas").first.screenshot()), format="png")[:, :, :3] * 255
+    r, g, b = rgb[..., 0], rgb[..., 1], rgb[..., 2]
+    blue = (b > r + 50) & (b > g + 30)
+    red = (r > g + 80) & (r > b + 80)
+    return int(blue.sum()), int(red.sum())
+
+
+def _checkbox(pg, label: str):
+    return pg.locator(f"xpath={_row(label)}//input[@type='checkbox']")
+
+
+def test_muscles_are_drawn_and_turn_red_as_they_activate(page, viewer_model):
+    """The muscles are in the 3D view (blue at rest), hiding them takes them away, and
+    excitation sliders moved while the simulation runs turn those muscles red; the picked
+    muscle's values are shown."""
+    click_in_group(page, "Run", "Play")
+    wait_for(lambda: "Picked muscle: none" in page_text(page), 10, "the muscle panel")
+    time.sleep(1.0)
+    blue_on, red_on = canvas_colors(page)
+    _checkbox(page, "Show muscles").click()
+    time.sleep(1.0)
+    blue_off, red_off = canvas_colors(page)
+    _checkbox(page, "Show muscles").click()
+    assert blue_on > blue_off + 2000, (blue_on, blue_off)           # the muscles are there, blue
+    flexors = [m for m in ("FDPM", "FDSM", "FDPI", "FDSI", "FCR", "FCU") if m in viewer_model.muscle_names]
+    for m in flexors:
+        set_slider(page, m, 1.0)
+    choose(page, "Muscle", "FDPM")
+    wait_for(lambda: (readout(page, "Activation") or 0) > 0.9, 20, "FDPM to activate")
+    time.sleep(0.5)
+    blue_ex, red_ex = canvas_colors(page)
+    text = page_text(page)
+    assert "Picked muscle: FDPM" in text and readout(page, "Excitation", text) == pytest.approx(1.0)
+    assert readout(page, "Force", text) > 1.0
+    assert red_ex > red_on + 500, (red_on, red_ex)                    # active muscles are red
+    for m in flexors:
+        set_slider(page, m, 0.0)
+    choose(page, "Muscle", "none")
+
+
+def test_plots_receive_and_scroll_the_data(page):
+    """Three uPlot charts (joint angles, excitations and activations, MRE) in the panel,
+    drawing new data as the simulation runs."""
+    click_in_group(page, "Run", "Play")
+    charts = page.locator(".uplot")
+    wait_for(lambda: charts.count() >= 3, 20, "the three charts")
+    def legends():
+        return " ".join(page.locator(".uplot .u-legend").all_inner_texts())
+
+    assert "u ECRL" in legends() and "md3_flexion" in legends() and "MRE" in legends(), legends()
+    choose(page, "Muscle group", "finger flexors")              # another group: its own series
+    wait_for(lambda: "u FDPM" in legends() and "a FDPM" in legends(), 10, "the finger flexors' series")
+    assert "u ECRL" not in legends()
+    first = [charts.nth(i).locator("canvas").first.screenshot() for i in range(3)]
+    time.sleep(1.5)
+    again = [charts.nth(i).locator("canvas").first.screenshot() for i in range(3)]
+    assert all(a != b for a, b in zip(first, again)), "a chart did not change as time went on"
+
+
+def test_recording_exports_a_mot_that_reloads_and_replays(page, viewer_model, record_dir):
+    from handsim import motion_files
+
+    click_in_group(page, "Run", "Play")
+    click_in_group(page, "Record", "Start")
+    set_slider(page, "EDCM", 1.0)                   # the middle finger extends while recorded
+    time.sleep(2.0)
+    click_in_group(page, "Record", "Export")
+    mot = Path(wait_for(lambda: re.search(r"Exported: (\S+\.mot)", page_text(page)), 10, "the export").group(1))
+    set_slider(page, "EDCM", 0.0)
+    assert mot.parent == record_dir and mot.with_suffix(".csv").is_file()
+    m = motion_files.read_motion(mot)
+    assert m.in_degrees and m.names == list(viewer_model.dof_names) and len(m.time) > 100
+    assert np.all(np.diff(m.time) > 0)
+    table = motion_files.read_motion(mot.with_suffix(".csv"))
+    np.testing.assert_allclose(np.degrees(table.column("md3_flexion")), m.column("md3_flexion"), atol=1e-6)
+
+    click_in_group(page, "Replay", "Load")
+    wait_for(lambda: f"Replaying {mot.name}" in page_text(page), 10, "the replay")
+    assert "Status: paused" in page_text(page)
+    shown = ("mcp3_flexion", "pm3_flexion", "md3_flexion")        # the middle finger's readouts
+    dof = max(shown, key=lambda d: abs(m.column(d)[-1] - m.column(d)[0]))
+    assert abs(m.column(dof)[-1] - m.column(dof)[0]) > 2.0, "the recorded finger did not move"
+    for t in (m.time[0], m.time[len(m.time) // 2], m.time[-1]):
+        t = round(float(t), 2)
+        set_slider(page, "Replay time (s)", t)
+        want = np.interp(t, m.time, m.column(dof))
+        wait_for(lambda: abs(readout(page, dof) - want) < 0.06, 10, f"the replayed posture at {t:.2f} s")
+    click_in_group(page, "Replay", "Back to live")
+    click_in_group(page, "Run", "Play")
 
 
 def test_posture_preset_sets_the_equilibrium_excitations(page, presets, viewer_model):

@@ -297,7 +297,7 @@ class ModelPanel:
             gui.add_markdown("*The last 10 s of simulated time; the digit is the one chosen under Joint angles.*")
 
     def _add_recording(self, gui, folder):
-        with folder("Recording", expand_by_default=False):
+        with folder("Recording"):
             self.record_buttons = gui.add_button_group("Record", ("Start", "Stop", "Export"),
                                                        hint="record every 10 ms step; Export writes a .mot "
                                                             "(OpenSim, degrees) and a CSV (every column)")
