@@ -281,7 +281,7 @@ class ModelPanel:
             self.show_muscles = gui.add_checkbox("Show muscles", initial_value=lines.visible,
                                                  disabled=lines.geometry is None)
             self.muscle_pick = gui.add_dropdown("Muscle", ("none", *self.model.muscle_names), initial_value="none",
-                                                hint="pick a muscle: it is drawn thicker and its values shown")
+                                                hint="pick a muscle: it is labelled in the scene and its values shown")
             self.muscle_info = gui.add_markdown("")
             gui.add_markdown(f"*{COLOR_NOTE}*" if lines.problem is None else f"*Muscles not drawn: {lines.problem}*")
         self.show_muscles.on_update(lambda e: None if self.removed else lines.set_visible(e.target.value))

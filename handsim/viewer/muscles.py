@@ -3,7 +3,8 @@ wrapping surfaces posed by the model's kinematics) drawn as a polyline, coloured
 activation from blue (0) to red (1), OpenSim's convention, and darker the less force it
 makes (brightness from 45 % at no force to 100 % at F_max). All muscles are one
 line-segment node, so a frame is one message whatever the number of muscles; the picked
-muscle is drawn again, thicker, in a node of its own.
+muscle is named by a label at the middle of its path (a second line node would take the
+colours of the first in viser's client).
 """
 from __future__ import annotations
 
@@ -12,7 +13,6 @@ import numpy as np
 BLUE = np.array([40.0, 90.0, 235.0])
 RED = np.array([225.0, 30.0, 30.0])
 THICKNESS = 0.0018           # m
-PICKED_THICKNESS = 0.0045    # m
 DIM = 0.45                   # brightness at zero force
 
 
@@ -45,8 +45,7 @@ class MuscleLines:
         empty = np.zeros((1, 2, 3), np.float32)
         self._node = server.scene.add_line_segments("/muscles", points=empty, colors=(0, 0, 0),
                                                     thickness=THICKNESS, visible=False)
-        self._pick = server.scene.add_line_segments("/muscle_picked", points=empty, colors=(0, 0, 0),
-                                                    thickness=PICKED_THICKNESS, visible=False)
+        self._pick = server.scene.add_label("/muscle_picked", "", position=(0.0, 0.0, 0.0), visible=False)
 
     def remove(self):
         for h in (self._node, self._pick):
@@ -87,10 +86,9 @@ class MuscleLines:
             self._node.colors = seg_colors
             self._node.visible = True
             if self.picked is not None:
-                s = segs[self.picked]
-                self._pick.points = s.astype(np.float32)
-                self._pick.colors = np.repeat(self.colors[self.picked][None, None, :], len(s) * 2,
-                                              axis=0).reshape(len(s), 2, 3).astype(np.uint8)
+                p = self.lines[self.picked]
+                self._pick.text = self.names[self.picked]
+                self._pick.position = p[len(p) // 2]
                 self._pick.visible = True
             elif self._pick.visible:
                 self._pick.visible = False

@@ -71,7 +71,7 @@ def _series(labels, dashes=None):
 class Chart:
     """One uPlot chart whose series may change (then it is made anew in its place)."""
 
-    def __init__(self, gui, folder, title: str, y_label: str, height: int = 180):
+    def __init__(self, gui, folder, title: str, y_label: str, height: int = 150):
         self.gui, self.folder, self.title, self.y_label, self.height = gui, folder, title, y_label, height
         self.handle = None
         self.key = None
@@ -113,7 +113,7 @@ class Plots:
                                       hint="whose excitations (dashed) and activations (solid) are plotted")
         self.angles = Chart(gui, folder, "joint angles of the chosen digit", "deg")
         self.muscles = Chart(gui, folder, "excitation (dashed), activation", "0..1")
-        self.mre = Chart(gui, folder, "MRE (stability readouts)", "1/s", height=150)
+        self.mre = Chart(gui, folder, "MRE (stability readouts)", "1/s", height=120)
 
     def refresh(self, digit: str):
         arr = self.history.arrays()
