@@ -549,6 +549,27 @@ def test_live_mode_follows_an_lsl_excitation_stream(browser, hand_spec, hand_fmu
     assert not runner.is_alive(), "the viewer did not stop"
 
 
+def test_live_emg_follows_the_synthetic_source(viewer_model):
+    """--live-emg: the synthetic EMG source over LSL, through handsim.emg's pipeline and the
+    synthetic channel map, gives live excitations with a latency readout."""
+    from handsim.viewer.live import EmgFollower, Live
+
+    name = lsl_loopback.unique("emg")
+    src = subprocess.Popen([sys.executable, "-m", "handsim.emg.synth", "--lsl", "--name", name, "--duration", "8"],
+                           env=lsl_loopback.env(), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    live = Live(EmgFollower(name, viewer_model.muscle_names, REPO / "handsim/data/synthetic_emg_map.toml"), "EMG")
+    live.start()
+    try:
+        wait_for(lambda: "live:" in live.readout()[0], 20, "the EMG stream to be followed")
+        wait_for(lambda: live.excitations().max() > 0 and readout(None, "Live latency", live.readout()[1]), 10,
+                 "excitations and a latency")
+        assert 0 < readout(None, "Live latency", live.readout()[1]) < 500
+    finally:
+        live.stop()
+        src.kill()
+        src.wait()
+
+
 def page_labels(pg) -> list[str]:
     return [x.strip() for x in pg.locator("label").all_inner_texts()]
 
