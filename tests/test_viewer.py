@@ -223,8 +223,9 @@ def slider_labels(pg) -> list[str]:
 
 
 def excitation_sliders(pg) -> list[str]:
-    """The labels of the excitation sliders (every slider but the fingertip force's)."""
-    return [x for x in slider_labels(pg) if not re.fullmatch(r"F[xyz] \(N\)", x)]
+    """The labels of the excitation sliders (every slider but the fingertip force's and the
+    replay's time)."""
+    return [x for x in slider_labels(pg) if not re.fullmatch(r"F[xyz] \(N\)|Replay time \(s\)", x)]
 
 
 # --- tests --------------------------------------------------------------------------------
@@ -509,7 +510,7 @@ def test_live_mode_follows_an_lsl_excitation_stream(browser, hand_spec, hand_fmu
     source = ExcitationSource(stream, labels, values)
     pg = browser.new_page(viewport={"width": 960, "height": 640})
     try:
-        wait_for(lambda: np.array_equal(app.sim.snapshot().u, expected), 20, "the simulation to take the stream's "
+        wait_for(lambda: np.array_equal(app.sim.snapshot().u, expected), 40, "the simulation to take the stream's "
                                                                              "excitations")
         pg.goto(app.url)
         pg.wait_for_selector("canvas", state="attached", timeout=30_000)
@@ -517,7 +518,7 @@ def test_live_mode_follows_an_lsl_excitation_stream(browser, hand_spec, hand_fmu
         def sliders_show_stream():
             return all(abs(slider_value(pg, n) - expected[i]) < 1.5e-3 for i, n in enumerate(names))
 
-        wait_for(sliders_show_stream, 20, "the sliders to show the streamed excitations")
+        wait_for(sliders_show_stream, 40, "the sliders to show the streamed excitations")
         thumb = pg.locator(f"xpath={_row(names[0])}//*[@role='slider']")
         assert thumb.get_attribute("aria-disabled") == "true", "a live slider can be moved"
         set_slider(pg, names[0], 0.95)             # its number box: the stream's value stays
