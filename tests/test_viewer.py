@@ -22,6 +22,7 @@ import time
 import zipfile
 from pathlib import Path
 
+import lsl_loopback  # noqa: F401  (LSL on loopback only, before pylsl is first used)
 import numpy as np
 import pytest
 
@@ -97,12 +98,18 @@ def fmu_dir(hand_spec, hand_fmu, tmp_path_factory) -> Path:
 
 
 @pytest.fixture(scope="module")
-def viewer(hand_spec, hand_fmu, fmu_dir, presets):
+def record_dir(tmp_path_factory) -> Path:
+    return tmp_path_factory.mktemp("recordings")
+
+
+@pytest.fixture(scope="module")
+def viewer(hand_spec, hand_fmu, fmu_dir, presets, record_dir):
     """(URL, log lines) of a running viewer; at the end it must stop cleanly on Ctrl-C."""
     port = free_port()
     env = dict(os.environ, PYTHONUNBUFFERED="1")
     proc = subprocess.Popen([sys.executable, "-m", "handsim.viewer", "--port", str(port), "--fmu", str(hand_fmu),
-                             "--fmu-dir", str(fmu_dir), "--model", str(hand_spec[1]), "--verbose"], cwd=REPO, env=env,
+                             "--fmu-dir", str(fmu_dir), "--model", str(hand_spec[1]), "--verbose",
+                             "--record-dir", str(record_dir)], cwd=REPO, env=env,
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     lines: list[str] = []
     found = threading.Event()
@@ -216,8 +223,9 @@ def slider_labels(pg) -> list[str]:
 
 
 def excitation_sliders(pg) -> list[str]:
-    """The labels of the excitation sliders (every slider but the fingertip force's)."""
-    return [x for x in slider_labels(pg) if not re.fullmatch(r"F[xyz] \(N\)", x)]
+    """The labels of the excitation sliders (every slider but the fingertip force's and the
+    replay's time)."""
+    return [x for x in slider_labels(pg) if not re.fullmatch(r"F[xyz] \(N\)|Replay time \(s\)", x)]
 
 
 # --- tests --------------------------------------------------------------------------------
@@ -257,6 +265,104 @@ def test_flexor_slider_flexes_the_finger_and_moves_the_eigenvalues(page, viewer,
     set_slider(page, "FDPM", 0.0)
     log = "\n".join(viewer[1])
     assert re.search(r"real-time factor +\d", log) and "fps" in log   # --verbose
+    assert re.search(r"muscles on, plots \d+ samples", log)
+
+
+def canvas_colors(pg):
+    """(muscle-blue, muscle-red) pixel counts of the 3D view."""
+    import io
+
+    from matplotlib import image
+
+    rgb = image.imread(io.BytesIO(pg.locator("canvas").first.screenshot()), format="png")[:, :, :3] * 255
+    r, g, b = rgb[..., 0], rgb[..., 1], rgb[..., 2]
+    blue = (b > r + 50) & (b > g + 30)
+    red = (r > g + 80) & (r > b + 80)
+    return int(blue.sum()), int(red.sum())
+
+
+def _checkbox(pg, label: str):
+    return pg.locator(f"xpath={_row(label)}//input[@type='checkbox']")
+
+
+def test_muscles_are_drawn_and_turn_red_as_they_activate(page, viewer_model):
+    """The muscles are in the 3D view (blue at rest), hiding them takes them away, and
+    excitation sliders moved while the simulation runs turn those muscles red; the picked
+    muscle's values are shown."""
+    click_in_group(page, "Run", "Play")
+    wait_for(lambda: "Picked muscle: none" in page_text(page), 10, "the muscle panel")
+    time.sleep(1.0)
+    blue_on, red_on = canvas_colors(page)
+    _checkbox(page, "Show muscles").click()
+    time.sleep(1.0)
+    blue_off, red_off = canvas_colors(page)
+    _checkbox(page, "Show muscles").click()
+    assert blue_on > blue_off + 2000, (blue_on, blue_off)           # the muscles are there, blue
+    flexors = [m for m in ("FDPM", "FDSM", "FDPI", "FDSI", "FCR", "FCU") if m in viewer_model.muscle_names]
+    for m in flexors:
+        set_slider(page, m, 1.0)
+    choose(page, "Muscle", "FDPM")
+    wait_for(lambda: (readout(page, "Activation") or 0) > 0.9, 20, "FDPM to activate")
+    time.sleep(0.5)
+    blue_ex, red_ex = canvas_colors(page)
+    text = page_text(page)
+    assert "Picked muscle: FDPM" in text and readout(page, "Excitation", text) == pytest.approx(1.0)
+    assert readout(page, "Force", text) > 1.0
+    assert red_ex > red_on + 500, (red_on, red_ex)                    # active muscles are red
+    for m in flexors:
+        set_slider(page, m, 0.0)
+    choose(page, "Muscle", "none")
+
+
+def test_plots_receive_and_scroll_the_data(page):
+    """Three uPlot charts (joint angles, excitations and activations, MRE) in the panel,
+    drawing new data as the simulation runs."""
+    click_in_group(page, "Run", "Play")
+    charts = page.locator(".uplot")
+    wait_for(lambda: charts.count() >= 3, 20, "the three charts")
+    def legends():
+        return " ".join(page.locator(".uplot .u-legend").all_inner_texts())
+
+    assert "u ECRL" in legends() and "md3_flexion" in legends() and "MRE" in legends(), legends()
+    choose(page, "Muscle group", "finger flexors")              # another group: its own series
+    wait_for(lambda: "u FDPM" in legends() and "a FDPM" in legends(), 10, "the finger flexors' series")
+    assert "u ECRL" not in legends()
+    first = [charts.nth(i).locator("canvas").first.screenshot() for i in range(3)]
+    time.sleep(1.5)
+    again = [charts.nth(i).locator("canvas").first.screenshot() for i in range(3)]
+    assert all(a != b for a, b in zip(first, again)), "a chart did not change as time went on"
+
+
+def test_recording_exports_a_mot_that_reloads_and_replays(page, viewer_model, record_dir):
+    from handsim import motion_files
+
+    click_in_group(page, "Run", "Play")
+    click_in_group(page, "Record", "Start")
+    set_slider(page, "EDCM", 1.0)                   # the middle finger extends while recorded
+    time.sleep(2.0)
+    click_in_group(page, "Record", "Export")
+    mot = Path(wait_for(lambda: re.search(r"Exported: (\S+\.mot)", page_text(page)), 10, "the export").group(1))
+    set_slider(page, "EDCM", 0.0)
+    assert mot.parent == record_dir and mot.with_suffix(".csv").is_file()
+    m = motion_files.read_motion(mot)
+    assert m.in_degrees and m.names == list(viewer_model.dof_names) and len(m.time) > 100
+    assert np.all(np.diff(m.time) > 0)
+    table = motion_files.read_motion(mot.with_suffix(".csv"))
+    np.testing.assert_allclose(np.degrees(table.column("md3_flexion")), m.column("md3_flexion"), atol=1e-6)
+
+    click_in_group(page, "Replay", "Load")
+    wait_for(lambda: f"Replaying {mot.name}" in page_text(page), 10, "the replay")
+    assert "Status: paused" in page_text(page)
+    shown = ("mcp3_flexion", "pm3_flexion", "md3_flexion")        # the middle finger's readouts
+    dof = max(shown, key=lambda d: abs(m.column(d)[-1] - m.column(d)[0]))
+    assert abs(m.column(dof)[-1] - m.column(dof)[0]) > 2.0, "the recorded finger did not move"
+    for t in (m.time[0], m.time[len(m.time) // 2], m.time[-1]):
+        t = round(float(t), 2)
+        set_slider(page, "Replay time (s)", t)
+        want = np.interp(t, m.time, m.column(dof))
+        wait_for(lambda: abs(readout(page, dof) - want) < 0.06, 10, f"the replayed posture at {t:.2f} s")
+    click_in_group(page, "Replay", "Back to live")
+    click_in_group(page, "Run", "Play")
 
 
 def test_posture_preset_sets_the_equilibrium_excitations(page, presets, viewer_model):
@@ -351,6 +457,136 @@ def test_model_switch_rebuilds_the_sliders_and_steps_the_other_fmu(page, viewer,
     wait_for(lambda: f"{other} is unavailable" not in page_text(page), 10, f"{other} to be available again")
     click_in_group(page, "Run", "Play")
     wait_for(lambda: "Status: running" in page_text(page), 5, "the simulation to run again")
+
+
+class ExcitationSource:
+    """An LSL outlet of excitations (double precision, labelled by muscle), pushed at 100 Hz
+    from a thread until stop()."""
+
+    def __init__(self, name: str, labels, values):
+        import pylsl
+
+        info = pylsl.StreamInfo(name, "Excitation", len(labels), 100.0, pylsl.cf_double64,
+                                lsl_loopback.unique("exc-src"))
+        chans = info.desc().append_child("channels")
+        for lab in labels:
+            chans.append_child("channel").append_child_value("label", lab)
+        self.outlet, self.values = pylsl.StreamOutlet(info), np.asarray(values, float)
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, daemon=True)
+        self._thread.start()
+
+    def _run(self):
+        while not self._stop.wait(0.01):
+            self.outlet.push_sample(self.values.tolist())
+
+    def stop(self):
+        self._stop.set()
+        self._thread.join()
+        self.outlet = None              # the stream's source goes away
+
+
+def test_live_mode_follows_an_lsl_excitation_stream(browser, hand_spec, hand_fmu, presets):
+    """--live-excitation: the simulation's excitations are the stream's (labels in another
+    order than the model's), the sliders show them and cannot be moved, the latency is on
+    screen; when the stream stops the page says "stream lost", the excitations are released,
+    the simulation goes on, and a new stream of that name is followed again."""
+    from handsim.viewer.app import App, Options
+    from handsim.viewer.fmu_runner import FmuDriver
+    from handsim.viewer.models import Catalog, how_to_build
+
+    spec, path = hand_spec
+    model = handsim.Model(spec, path)
+    names = list(model.muscle_names)
+    labels = names[::-1]
+    values = np.random.default_rng(4).uniform(0.05, 0.6, len(names))
+    expected = np.array([values[labels.index(n)] for n in names])
+    stream = lsl_loopback.unique("excitations")
+    opts = Options(port=free_port(), fmu=hand_fmu, model=str(path), live_excitation=stream, live_timeout=0.5)
+    fmu = FmuDriver(Path(hand_fmu), model, how_to_build(spec, path, hand_fmu))
+    app = App(opts, model, fmu, presets, Catalog(None, start_spec_path=path, start_fmu=hand_fmu))
+    runner = threading.Thread(target=app.run, daemon=True)
+    runner.start()
+    source = ExcitationSource(stream, labels, values)
+    pg = browser.new_page(viewport={"width": 960, "height": 640})
+    try:
+        wait_for(lambda: np.array_equal(app.sim.snapshot().u, expected), 40, "the simulation to take the stream's "
+                                                                             "excitations")
+        pg.goto(app.url)
+        pg.wait_for_selector("canvas", state="attached", timeout=30_000)
+
+        def sliders_show_stream():
+            return all(abs(slider_value(pg, n) - expected[i]) < 1.5e-3 for i, n in enumerate(names))
+
+        wait_for(sliders_show_stream, 40, "the sliders to show the streamed excitations")
+        thumb = pg.locator(f"xpath={_row(names[0])}//*[@role='slider']")
+        assert thumb.get_attribute("aria-disabled") == "true", "a live slider can be moved"
+        set_slider(pg, names[0], 0.95)             # its number box: the stream's value stays
+        time.sleep(0.6)
+        assert np.array_equal(app.sim.snapshot().u, expected)
+        wait_for(sliders_show_stream, 5, "the slider to show the stream's value again")
+        assert "Model" not in [lab for lab in page_labels(pg)], "live mode offers a model switch"
+        lat = wait_for(lambda: readout(pg, "Live latency"), 10, "the live latency readout")
+        assert 0 < lat < 200, lat                  # ms: loopback LSL at 100 Hz
+        assert "Live input (excitation): live" in page_text(pg)
+        t_live = app.sim.snapshot().t
+
+        source.stop()
+        wait_for(lambda: "stream lost" in page_text(pg), 10, "the page to say the stream is lost")
+        assert "Live latency: n/a" in page_text(pg)
+        wait_for(lambda: not app.sim.snapshot().u.any(), 5, "the excitations to be released")
+        t_lost = app.sim.snapshot().t
+        assert t_lost > t_live and runner.is_alive()
+        wait_for(lambda: app.sim.snapshot().t > t_lost + 0.3, 10, "the simulation to go on without a stream")
+
+        source = ExcitationSource(stream, labels, values[::-1])      # a new source of that name
+        wait_for(lambda: np.array_equal(app.sim.snapshot().u, expected[::-1]), 20, "the new stream to be followed")
+        wait_for(lambda: "Live input (excitation): live" in page_text(pg), 10, "the page to show it live")
+    finally:
+        pg.close()
+        source.stop()
+        app.stop()
+        runner.join(15)
+    assert not runner.is_alive(), "the viewer did not stop"
+
+
+def test_live_emg_follows_the_synthetic_source(viewer_model):
+    """--live-emg: the synthetic EMG source over LSL, through handsim.emg's pipeline and the
+    synthetic channel map, gives live excitations with a latency readout."""
+    from handsim.viewer.live import EmgFollower, Live
+
+    name = lsl_loopback.unique("emg")
+    src = subprocess.Popen([sys.executable, "-m", "handsim.emg.synth", "--lsl", "--name", name, "--duration", "8"],
+                           env=lsl_loopback.env(), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    live = Live(EmgFollower(name, viewer_model.muscle_names, REPO / "handsim/data/synthetic_emg_map.toml"), "EMG")
+    live.start()
+    try:
+        wait_for(lambda: "live:" in live.readout()[0], 20, "the EMG stream to be followed")
+        wait_for(lambda: live.excitations().max() > 0 and readout(None, "Live latency", live.readout()[1]), 10,
+                 "excitations and a latency")
+        assert 0 < readout(None, "Live latency", live.readout()[1]) < 500
+    finally:
+        live.stop()
+        src.kill()
+        src.wait()
+
+
+def page_labels(pg) -> list[str]:
+    return [x.strip() for x in pg.locator("label").all_inner_texts()]
+
+
+def test_live_options_are_checked_before_start(hand_fmu, hand_spec, tmp_path):
+    from handsim.viewer.__main__ import main
+
+    base = ["--fmu", str(hand_fmu), "--model", str(hand_spec[1]), "--port", str(free_port())]
+    for extra, words in ((["--live-emg", "x"], "--live-emg needs --live-map"),
+                         (["--live-excitation", "x", "--live-emg", "y"], "follow one stream"),
+                         (["--live-excitation", "x", "--live-map", "m.toml"], "--live-map is for --live-emg"),
+                         (["--live-emg", "x", "--live-map", str(tmp_path / "none.toml")], "--live-map: no file"),
+                         (["--live-excitation", "x", "--live-timeout", "0"], "--live-timeout must be > 0")):
+        p = subprocess.run([sys.executable, "-m", "handsim.viewer", *base, *extra], cwd=REPO, capture_output=True,
+                           text=True, timeout=60)
+        assert p.returncode == 2 and words in p.stderr, (extra, p.stderr)
 
 
 def test_catalog_finds_the_models_and_checks_their_fmus(tmp_path, hand_spec, hand_fmu):
