@@ -4,7 +4,7 @@ force sharing at the hood (``extensor``).
 
 A model variant is named by its base model and its structures, ``hand24+orl+ligaments``;
 :func:`variant_spec` turns a plain model file's spec into the variant's spec. The numbers
-and their sources are in ``handsim/data/structures.json``; nothing is added to a plain
+and their sources are in ``handsim/data/structures/passive_structures.json``; nothing is added to a plain
 model, whose spec (and so its tables, GUID and results) stays as it is.
 
 Formulation (why these forms):
@@ -31,7 +31,7 @@ import numpy as np
 
 from .layout import DATA_DIR
 
-DATA_FILE = DATA_DIR / "structures.json"
+DATA_FILE = DATA_DIR / "structures" / "passive_structures.json"
 STRUCTURES = {
     "orl": "oblique retinacular ligaments coupling PIP and DIP",
     "ligaments": "volar plates (MCP, PIP, DIP) and MCP collateral ligaments",
