@@ -6,15 +6,14 @@ passive stiffness of all the index finger's joints, ...). Every factor is relati
 model file's own value (1 is the model as it is), so the ranges read the same for every
 muscle whatever its size. The ranges and why each is what it is:
 
-- F_max +-20 %: the range the study is set to cover (issue 15's brief). F_max is PCSA times
+- F_max +-20 %: the strength variation the study covers. F_max is PCSA times
   a specific tension, and both vary between specimens and data sets; the model's F_max
   come from one data set (handsim/data/hand24.json records each value's source).
-- L_CEopt +-10 %: the brief's range; optimal fibre lengths are measured on cadaver
+- L_CEopt +-10 %: optimal fibre lengths are measured on cadaver
   specimens and scaled by sarcomere length.
 - tendon slack +-2 %: the slack length sets the fibre's operating point; of the long
   finger and wrist tendons (0.15-0.3 m) 2 % is 3-6 mm, 5-10 % of their L_CEopt, the same
-  shift of the operating point as L_CEopt's own +-10 %. (+-10 % of the slack length, the
-  brief's example, moves the operating point by 20-40 % of L_CEopt: with the same
+  shift of the operating point as L_CEopt's own +-10 %. (+-10 % of the slack length moves the operating point by 20-40 % of L_CEopt: with the same
   excitations no equilibrium and no passive start is found near the baseline in a trial of
   a few samples, so nothing could be learnt at that width.)
 - joint passive stiffness k1 and damping b, per digit (and the wrist), x0.5..x2: the
