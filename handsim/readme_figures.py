@@ -2,8 +2,11 @@
 
     handsim readme-figures --paper results/paper/results.json --bench build/bench.json
                            [--stream build/bench_stream.json] [--opensim build/opensim_peer/bench_opensim.json]
+                           [--sensitivity-bench build/bench_sensitivity.json]
+                           [--study results/sensitivity/summary.json]
         take the headline figures of a `make paper` and a `make bench` run (and of
-        `handsim bench-stream` and `handsim bench-opensim`) into docs/results/*.json and
+        `handsim bench-stream`, `handsim bench-opensim`, `python -m handsim.bench.sensitivity`
+        and `handsim sensitivity`) into docs/results/*.json and
         rewrite the README's generated sections
     handsim readme-figures --check
         the README's generated sections equal what docs/results/*.json give (make test checks it)
@@ -27,8 +30,11 @@ from .paper import published
 README = REPO_DIR / "README.md"
 RESULTS_DIR = REPO_DIR / "docs" / "results"
 SECTIONS = ("paper-table", "paper-findings", "intrinsic-answer", "performance-table", "performance-notes",
-            "stream-table", "opensim-table")
-RESULT_FILES = ("paper", "bench", "stream", "opensim")
+            "stream-table", "opensim-table", "sensitivity-bench-table", "study-table")
+RESULT_FILES = ("paper", "bench", "stream", "opensim", "sensitivity_bench", "study")
+# each result file's command-line option
+OPTION = {"paper": "--paper", "bench": "--bench", "stream": "--stream", "opensim": "--opensim",
+          "sensitivity_bench": "--sensitivity-bench", "study": "--study"}
 
 
 class FiguresError(Exception):
@@ -188,14 +194,65 @@ def opensim_table(o: dict) -> list[str]:
                                                          + (" (`--quick`)" if o["quick"] else "") + "."]
 
 
-def sections(paper: dict, bench: dict, stream: dict, opensim: dict) -> dict[str, str]:
+def sensitivity_bench_figures(res: dict) -> dict:
+    """The headline of python -m handsim.bench.sensitivity's JSON."""
+    keep = ("model", "samples", "groups", "in_process_per_s", "cpu_count", "load_average", "load_average_after",
+            "scaling_1_to_2")
+    return {**{k: res[k] for k in keep}, "workers": {n: {"variants_per_s": w["variants_per_s"]}
+                                                     for n, w in res["workers"].items()}}
+
+
+def sensitivity_bench_table(b: dict) -> list[str]:
+    rows = [["in one process", f"{b['in_process_per_s']:.2f}"]]
+    rows += [[f"LocalCluster, {n} worker" + ("s" if n != "1" else ""), f"{w['variants_per_s']:.2f}"]
+             for n, w in sorted(b["workers"].items(), key=lambda kv: int(kv[0]))]
+    return _table(["sensitivity sample (8 equilibria + eigenvalues + the paper's test)", "model variants per s"],
+                  rows) + ["", f"Scaling from 1 to 2 workers: {b['scaling_1_to_2']:.2f}x ({b['samples']} variants of "
+                               f"{b['model']}, {b['groups']} parameter groups; {b['cpu_count']} CPUs, load average "
+                               f"{b['load_average']:.1f} before, {b['load_average_after']:.1f} after)."]
+
+
+def study_figures(res: dict) -> dict:
+    """The headline of a sensitivity study's summary.json: size, cost, persistence and the
+    three groups driving each outcome."""
+    from .sensitivity.ranking import ranking
+    top = {}
+    for key, text in res["outcomes"].items():
+        rows = ranking(res, key, 3)
+        if rows:
+            how = "ST" if "ST" in rows[0] else "mu_star"
+            top[key] = {"text": text, "by": how, "groups": [[r["group"], r[how]] for r in rows]}
+    f = res.get("morris_failures", {})
+    return {"model": res["model"], "seed": res["seed"], "groups": res["groups"], "config": res["config"],
+            "samples": {d: r["resumed_from"] + r["evaluated"] for d, r in res["runs"].items()},
+            "seconds_per_sample": res["seconds_per_sample"], "wall_s": res["wall_s"],
+            "mean_lost_equilibria": f.get("mean_lost_equilibria"), "n_equilibria": len(res["baseline"]["labels"]),
+            "failed_samples": f.get("failed_samples"), "morris_samples": f.get("samples"), "top": top}
+
+
+def study_table(s: dict) -> list[str]:
+    rows = [[v["text"], ", ".join(f"{g} ({x:.2f})" for g, x in v["groups"]), "Sobol ST" if v["by"] == "ST" else "Morris mu*"]
+            for v in s["top"].values()]
+    n = " and ".join(f"{k} {v}" for k, v in s["samples"].items())
+    return _table(["outcome", "driven most by", "index"], rows) + [
+        "", f"{s['model']}, seed {s['seed']}, {s['groups']} parameter groups: {n} samples, "
+            f"{s['seconds_per_sample']:.3f} s per sample on a worker, {s['wall_s'] / 60:.1f} min wall. "
+            f"Under the same excitations a sample kept on average "
+            f"{s['n_equilibria'] - s['mean_lost_equilibria']:.1f} of the {s['n_equilibria']} equilibria; "
+            f"{s['failed_samples']} of {s['morris_samples']} Morris samples kept none."]
+
+
+def sections(paper: dict, bench: dict, stream: dict, opensim: dict, sensitivity_bench: dict,
+             study: dict) -> dict[str, str]:
     return {"paper-table": "\n".join(paper_table(paper, bench)),
             "paper-findings": "\n".join(paper_findings(paper)),
             "intrinsic-answer": "\n".join(intrinsic_answer(paper)),
             "performance-table": "\n".join(performance_table(bench)),
             "performance-notes": "\n".join(performance_notes(bench)),
             "stream-table": "\n".join(stream_table(stream)),
-            "opensim-table": "\n".join(opensim_table(opensim))}
+            "opensim-table": "\n".join(opensim_table(opensim)),
+            "sensitivity-bench-table": "\n".join(sensitivity_bench_table(sensitivity_bench)),
+            "study-table": "\n".join(study_table(study))}
 
 
 # ---- the README --------------------------------------------------------------------------
@@ -251,13 +308,16 @@ def check(readme: Path = README) -> list[str]:
     return [name for name in SECTIONS if have[name] != want[name]]
 
 
-EXTRACT = {"paper": paper_figures, "bench": bench_figures, "stream": stream_figures, "opensim": opensim_figures}
+EXTRACT = {"paper": paper_figures, "bench": bench_figures, "stream": stream_figures, "opensim": opensim_figures,
+           "sensitivity_bench": sensitivity_bench_figures, "study": study_figures}
 
 
 def update(paper_results: Path | None, bench_results: Path | None, readme: Path = README,
-           stream_results: Path | None = None, opensim_results: Path | None = None) -> None:
+           stream_results: Path | None = None, opensim_results: Path | None = None,
+           sensitivity_bench_results: Path | None = None, study_results: Path | None = None) -> None:
     """Take the given runs' figures (the others stay as committed), then rewrite the README."""
-    given = {"paper": paper_results, "bench": bench_results, "stream": stream_results, "opensim": opensim_results}
+    given = {"paper": paper_results, "bench": bench_results, "stream": stream_results, "opensim": opensim_results,
+             "sensitivity_bench": sensitivity_bench_results, "study": study_results}
     figures = {}
     for name in RESULT_FILES:
         if given[name]:
@@ -266,7 +326,7 @@ def update(paper_results: Path | None, bench_results: Path | None, readme: Path 
             try:
                 figures[name] = _read(RESULTS_DIR / f"{name}.json")
             except FiguresError:
-                raise FiguresError(f"no committed {name} figures yet: give --{name}") from None
+                raise FiguresError(f"no committed {name} figures yet: give {OPTION[name]}") from None
     text = rewrite(Path(readme).read_text(), sections(*(figures[n] for n in RESULT_FILES)))
     for name in RESULT_FILES:
         if given[name]:
@@ -280,6 +340,9 @@ def main(argv=None) -> int:
     ap.add_argument("--bench", type=Path, help="a benchmark's JSON (make bench: build/bench.json)")
     ap.add_argument("--stream", type=Path, help="handsim bench-stream's JSON (build/bench_stream.json)")
     ap.add_argument("--opensim", type=Path, help="handsim bench-opensim's JSON (build/opensim_peer/bench_opensim.json)")
+    ap.add_argument("--sensitivity-bench", type=Path,
+                    help="python -m handsim.bench.sensitivity --json's file (build/bench_sensitivity.json)")
+    ap.add_argument("--study", type=Path, help="a sensitivity study's summary (results/sensitivity/summary.json)")
     ap.add_argument("--check", action="store_true", help="only check that the README matches docs/results/")
     args = ap.parse_args(argv)
     try:
@@ -291,9 +354,10 @@ def main(argv=None) -> int:
                 return 1
             print("README.md matches docs/results/")
             return 0
-        if not (args.paper or args.bench or args.stream or args.opensim):
-            ap.error("give --paper, --bench, --stream and/or --opensim, or --check")
-        update(args.paper, args.bench, stream_results=args.stream, opensim_results=args.opensim)
+        if not (args.paper or args.bench or args.stream or args.opensim or args.sensitivity_bench or args.study):
+            ap.error("give --paper, --bench, --stream, --opensim, --sensitivity-bench and/or --study, or --check")
+        update(args.paper, args.bench, stream_results=args.stream, opensim_results=args.opensim,
+               sensitivity_bench_results=args.sensitivity_bench, study_results=args.study)
     except FiguresError as exc:
         print(f"handsim readme-figures: error: {exc}", file=sys.stderr)
         return 2

@@ -24,11 +24,14 @@ def test_a_hand_edited_figure_is_caught(tmp_path):
 
 
 def test_sections_follow_the_figures():
-    paper, bench, stream, opensim = rf.committed()
+    paper, bench, stream, opensim, sens_bench, study = rf.committed()
     changed = json.loads(json.dumps(bench))
     changed["step_us_h3ms"] = 1234.5
-    assert "1234.5 us" in rf.sections(paper, changed, stream, opensim)["performance-table"]
-    assert "1234.5 us" not in rf.sections(paper, bench, stream, opensim)["performance-table"]
+    assert "1234.5 us" in rf.sections(paper, changed, stream, opensim, sens_bench, study)["performance-table"]
+    assert "1234.5 us" not in rf.sections(paper, bench, stream, opensim, sens_bench, study)["performance-table"]
+    slower = json.loads(json.dumps(sens_bench))
+    slower["scaling_1_to_2"] = 1.23
+    assert "1.23x" in rf.sections(paper, bench, stream, opensim, slower, study)["sensitivity-bench-table"]
 
 
 def test_missing_section_or_file_is_named(tmp_path):
