@@ -166,7 +166,7 @@ def wait_for(cond, timeout, what):
         if value:
             return value
         time.sleep(0.2)
-    pytest.fail(f"timed out after {timeout} s waiting for {what}")
+    pytest.fail(f"timed out after {timeout} s waiting for {what() if callable(what) else what}")
 
 
 def page_text(pg) -> str:
@@ -291,18 +291,22 @@ def test_muscles_are_drawn_and_turn_red_as_they_activate(page, viewer_model):
     muscle's values are shown."""
     click_in_group(page, "Run", "Play")
     wait_for(lambda: "Picked muscle: none" in page_text(page), 10, "the muscle panel")
+    # the browser draws what the server sends at its own pace (slower on a loaded machine):
+    # poll the picture instead of sleeping a fixed time
+    _checkbox(page, "Show muscles").click()                         # hidden: the scene without them
     time.sleep(1.0)
-    blue_on, red_on = canvas_colors(page)
+    blue_off, _ = canvas_colors(page)
     _checkbox(page, "Show muscles").click()
-    time.sleep(1.0)
-    blue_off, red_off = canvas_colors(page)
-    _checkbox(page, "Show muscles").click()
-    assert blue_on > blue_off + 2000, (blue_on, blue_off)           # the muscles are there, blue
+    blue_on, red_on = wait_for(lambda: (lambda c: c if c[0] > blue_off + 2000 else None)(canvas_colors(page)),
+                               20, f"blue muscles in the 3D view (without them: {blue_off} blue pixels)")
     flexors = [m for m in ("FDPM", "FDSM", "FDPI", "FDSI", "FCR", "FCU") if m in viewer_model.muscle_names]
     for m in flexors:
         set_slider(page, m, 1.0)
+    wait_for(lambda: all(slider_value(page, m) == pytest.approx(1.0) for m in flexors), 10, "the flexor sliders at 1")
     choose(page, "Muscle", "FDPM")
-    wait_for(lambda: (readout(page, "Activation") or 0) > 0.9, 20, "FDPM to activate")
+    wait_for(lambda: (readout(page, "Activation") or 0) > 0.9, 40,
+             lambda: "FDPM to activate (" + "; ".join(line for line in page_text(page).splitlines() if line.startswith(
+                 ("Activation", "Excitation", "Simulated time", "Picked", "Stream", "Status"))) + ")")
     time.sleep(0.5)
     blue_ex, red_ex = canvas_colors(page)
     text = page_text(page)
