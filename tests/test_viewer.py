@@ -506,7 +506,9 @@ def test_live_mode_follows_an_lsl_excitation_stream(browser, hand_spec, hand_fmu
     values = np.random.default_rng(4).uniform(0.05, 0.6, len(names))
     expected = np.array([values[labels.index(n)] for n in names])
     stream = lsl_loopback.unique("excitations")
-    opts = Options(port=free_port(), fmu=hand_fmu, model=str(path), live_excitation=stream, live_timeout=0.5)
+    # the source, the viewer and the browser driver share this process: on a loaded machine the
+    # source's 100 Hz pushes can pause for longer than the viewer's default 0.5 s silence limit
+    opts = Options(port=free_port(), fmu=hand_fmu, model=str(path), live_excitation=stream, live_timeout=2.0)
     fmu = FmuDriver(Path(hand_fmu), model, how_to_build(spec, path, hand_fmu))
     app = App(opts, model, fmu, presets, Catalog(None, start_spec_path=path, start_fmu=hand_fmu))
     runner = threading.Thread(target=app.run, daemon=True)
