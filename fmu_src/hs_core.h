@@ -142,6 +142,31 @@ HS_API int hs_model_set_dof(hs_model *m, int dof, int param, double value);
  * exactly as if the model's F_max were k F_max. */
 HS_API int hs_set_strength(const hs_model *m, hs_data *d, int i, double k);
 
+/* Stretch reflexes (hs_reflex.c: the model and why).  They act on the extended state
+ * X = [x, z (HS_REFLEX_STAGES x nmus lag states, stage-major), r_s (nmus), r_F (nmus)] of
+ * hs_reflex_state_size(m) entries; the plain functions above never see them.  Parameters
+ * per instance, HS_REFLEX_* indices and ranges in hs_limits.h (HS_ERR_RANGE outside);
+ * all gains 0 (the default) is no reflex: hs_reflex_active returns 0 and a caller steps
+ * the plain model.  hs_reflex_init: X from x with nothing in transit (z = 0) and the
+ * references at the current fibre length and tension (x and X may be the same array).
+ * hs_reflex_jacobians: residual and Jacobians of the extended implicit model (f: n,
+ * fx, fxdot: n x n, fu: n x nmus; any may be NULL).  hs_reflex_step / _simulate: as
+ * hs_step / hs_simulate on X (trajectory nsteps x n).  hs_reflex_excitation: the
+ * excitations the muscles receive, sat(u + z_N). */
+HS_API int hs_reflex_state_size(const hs_model *m);
+HS_API int hs_set_reflex(hs_data *d, int param, double value);
+HS_API double hs_get_reflex(const hs_data *d, int param);
+HS_API int hs_reflex_active(const hs_data *d);
+HS_API int hs_reflex_init(const hs_model *m, hs_data *d, const double *x, double *X);
+HS_API int hs_reflex_jacobians(const hs_model *m, hs_data *d, const double *X, const double *Xdot,
+                               const double *u, double *f, double *fx, double *fxdot, double *fu);
+HS_API int hs_reflex_step(const hs_model *m, hs_data *d, double *X, double *Xdot,
+                          const double *u0, const double *u1, double h);
+HS_API int hs_reflex_simulate(const hs_model *m, hs_data *d, double *X, double *Xdot, const double *u,
+                              int nsteps, double h, double *trajectory);
+HS_API int hs_reflex_excitation(const hs_model *m, const hs_data *d, const double *X, const double *u,
+                                double *u_eff);
+
 /* internal, shared between the core's files */
 HS_LOCAL int hs_tree_check(const hs_model *m, hs_data *d);
 HS_LOCAL void hs_kinematics(const hs_model *m, hs_data *d, const double *q);

@@ -25,7 +25,7 @@
  * a few 1e-9 N m, where a 1e-10 floor refused an equilibrium that is there. */
 #define HS_EQ_FLOOR 1e-8
 #define HS_EQ_MAX_DQ 0.25      /* rad: largest joint increment of one iteration */
-#define HS_MAX_X (2 * HS_MAX_DOF + 2 * HS_MAX_MUS)
+
 
 /* Balance the muscles at x's q and a, and evaluate r = multibody residual (and its
  * ingredients' derivatives when want).  Returns the squared 2-norm in *r2, max |r| in *rmax. */

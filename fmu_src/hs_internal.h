@@ -12,6 +12,12 @@ HS_LOCAL int hs_all_finite(const double *v, int n);
 HS_LOCAL int hs_evaluate(const hs_model *m, hs_data *d, const double *x, const double *xdot,
                 int want_derivatives);
 
+/* hs_jacobians into matrices with ld columns (ld >= nx; with ld > nx the caller zeroes them). */
+HS_LOCAL int hs_jacobians_ld(const hs_model *m, hs_data *d, const double *x, const double *xdot,
+                             const double *u, double *f, double *fx, double *fxdot, double *fu, int ld);
+/* The reflexes' excitation saturation (hs_reflex.c): identity on [0, 1], C1. */
+HS_LOCAL double hs_reflex_saturate(double v, double *slope);
+
 /* LU with partial pivoting of the n x n row-major A (overwritten); solves A x = b in b. */
 HS_LOCAL int hs_lu_solve(int n, double *A, int *piv, double *b);
 

@@ -89,6 +89,11 @@ typedef struct {
     const hs_element *elements;
 } hs_model;
 
+/* The largest state: [q, qd, s, a] and, with stretch reflexes (hs_reflex.c), each muscle's
+ * HS_REFLEX_STAGES lag states and its length and force references. */
+#define HS_MAX_X (2 * HS_MAX_DOF + 2 * HS_MAX_MUS)
+#define HS_MAX_XR (HS_MAX_X + (HS_REFLEX_STAGES + 2) * HS_MAX_MUS)
+
 /* Kinematic and dynamic quantities of one link, link coordinates. */
 typedef struct {
     double R[9];        /* link axes in parent coordinates, row-major */
@@ -121,6 +126,7 @@ typedef struct {
     double tip_force[HS_NTIP * 3];     /* fingertip forces, base frame (N) */
     int tip_forces_on;                 /* any tip force nonzero */
     double strength[HS_MAX_MUS];       /* F_max multiplier of each muscle (default 1) */
+    double reflex[HS_REFLEX_NPAR];     /* stretch-reflex parameters, hs_limits.h's order */
     /* structure of the step's nq x nq matrix K, found by hs_data_init from the tree and
      * the muscles' crossings (hs_solve.c): border DoFs [0, nborder) coupled to all, then
      * diagonal blocks [block_start[b], block_start[b+1]) coupled only to the border */
@@ -150,8 +156,8 @@ typedef struct {
     double K[HS_MAX_DOF * HS_MAX_DOF];
     int piv[HS_MAX_DOF];
     double rhs[HS_MAX_DOF];
-    double xnew[2 * HS_MAX_DOF + 2 * HS_MAX_MUS];
-    double xdnew[2 * HS_MAX_DOF + 2 * HS_MAX_MUS];
+    double xnew[HS_MAX_XR];
+    double xdnew[HS_MAX_XR];
 } hs_data;
 
 #endif

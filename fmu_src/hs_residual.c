@@ -12,6 +12,7 @@ int hs_data_init(const hs_model *m, hs_data *d) {
     memset(d, 0, sizeof *d);
     d->gravity_on = 1;
     for (int i = 0; i < HS_MAX_MUS; i++) d->strength[i] = 1.0;
+    for (int k = 0; k < HS_REFLEX_NPAR; k++) d->reflex[k] = hs_reflex_start[k];
     if (hs_tree_check(m, d) != 0) return HS_ERR_MODEL;
     if (m->nelem < 0 || m->nelem > HS_MAX_ELEMENTS || (m->nelem > 0 && !m->elements)) return HS_ERR_MODEL;
     for (int e = 0; e < m->nelem; e++) {
@@ -92,7 +93,15 @@ int hs_residual(const hs_model *m, hs_data *d, const double *x, const double *xd
 
 int hs_jacobians(const hs_model *m, hs_data *d, const double *x, const double *xdot,
                  const double *u, double *f, double *fx, double *fxdot, double *fu) {
-    int nq = m->nq, nm = m->nmus, nx = m->nx;
+    return hs_jacobians_ld(m, d, x, xdot, u, f, fx, fxdot, fu, m->nx);
+}
+
+/* hs_jacobians into matrices of ld >= nx columns (fx, fxdot: their first nx rows and
+ * columns; the rest is left alone), so that a larger system (the reflexes') can hold
+ * them as its top-left blocks. */
+int hs_jacobians_ld(const hs_model *m, hs_data *d, const double *x, const double *xdot,
+                    const double *u, double *f, double *fx, double *fxdot, double *fu, int ld) {
+    int nq = m->nq, nm = m->nmus, nx = ld;
     if (!hs_all_finite(u, nm)) return HS_ERR_NONFINITE;
     int want = fx || fxdot || fu;
     int rc = hs_evaluate(m, d, x, xdot, want);
@@ -113,7 +122,7 @@ int hs_jacobians(const hs_model *m, hs_data *d, const double *x, const double *x
         }
     }
     if (fx) {
-        memset(fx, 0, sizeof(double) * nx * nx);
+        if (ld == m->nx) memset(fx, 0, sizeof(double) * nx * nx);
         for (int j = 0; j < nq; j++) {
             fx[(iq + j) * nx + iqd + j] = -1.0;
             for (int k = 0; k < nq; k++) {
@@ -140,7 +149,7 @@ int hs_jacobians(const hs_model *m, hs_data *d, const double *x, const double *x
         }
     }
     if (fxdot) {
-        memset(fxdot, 0, sizeof(double) * nx * nx);
+        if (ld == m->nx) memset(fxdot, 0, sizeof(double) * nx * nx);
         for (int j = 0; j < nq; j++) {
             fxdot[(iq + j) * nx + iq + j] = 1.0;
             for (int k = 0; k < nq; k++) fxdot[(iqd + j) * nx + iqd + k] = d->M[j * nq + k];
@@ -151,7 +160,7 @@ int hs_jacobians(const hs_model *m, hs_data *d, const double *x, const double *x
         }
     }
     if (fu) {
-        memset(fu, 0, sizeof(double) * nx * nm);
+        if (ld == m->nx) memset(fu, 0, sizeof(double) * nx * nm);
         for (int i = 0; i < nm; i++) {
             double d_du;
             hs_activation_rate(&m->muscles[i], u[i], a[i], NULL, &d_du);

@@ -56,6 +56,16 @@ static int state_plausible(const hs_model *m, const double *x) {
     return 1;
 }
 
+/* The reflexes' states: a lag state is an excitation, a reference a fibre length or a
+ * force in F_max; beyond these no hand goes. */
+static int reflex_plausible(const hs_model *m, const double *xr) {
+    int nm = m->nmus;
+    if (!hs_all_finite(xr, (HS_REFLEX_STAGES + 2) * nm)) return 0;
+    for (int k = 0; k < HS_REFLEX_STAGES * nm; k++) if (fabs(xr[k]) > 1e3) return 0;
+    for (int i = 0; i < 2 * nm; i++) if (fabs(xr[HS_REFLEX_STAGES * nm + i]) > 1e3) return 0;
+    return 1;
+}
+
 /* K = A2 + B2/h and rhs = r2 + B2 qd (A2 = dID/dq - dtau/dq, B2 = dID/dqd - dtau_pas/dqd
  * + M/h, r2 = M qdd - ID + tau), with the activation rows (da given) and the contraction
  * rows eliminated: D ds = r4 - g_a da - g_q dq with g_q = -g_L ma.  Each muscle adds
@@ -63,8 +73,12 @@ static int state_plausible(const hs_model *m, const double *x) {
  * eliminated contraction row, C2 = dF/de l_ceopt) and -ma C2 (r4 - g_a da) / D to rhs.
  * Only the entries K can hold are written: row j's columns [0, nborder) and
  * [row_lo, row_hi) (all of them for the dense solve). */
+/* With the reflexes, da is affine in the muscle's own ds and p = ma . dq: da = da[i] +
+ * rB[i] ds + rC[i] p (rB, rC NULL without them); its contraction row becomes
+ * (D + g_a rB) ds = r4 - g_a da + (g_L - g_a rC) p, with gL[i] = g_L - g_a rC. */
 static int assemble(const hs_model *m, hs_data *d, const double *x, const double *xdot,
-                    const double *da, double h, int dense, double *Dinv, double *r4) {
+                    const double *da, double h, int dense, double *Dinv, double *r4,
+                    const double *rB, const double *rC, double *gL) {
     int nq = m->nq, nm = m->nmus;
     const double *qd = x + nq, *qdd = xdot + nq, *sd = xdot + 2 * nq;
     double ih = 1.0 / h, *K = d->K, *rhs = d->rhs;
@@ -96,11 +110,13 @@ static int assemble(const hs_model *m, hs_data *d, const double *x, const double
         const hs_muscle *mu = &m->muscles[i];
         const hs_musdata *md = &d->mus[i];
         double D = md->g_s + md->g_sd * ih;
+        gL[i] = md->g_L;
+        if (rB) { D += md->g_a * rB[i]; gL[i] -= md->g_a * rC[i]; }
         if (D == 0.0) return HS_ERR_SINGULAR;
         Dinv[i] = 1.0 / D;
         r4[i] = md->g_sd * sd[i] - md->g;
         double c2 = md->dF_de * mu->l_ceopt;
-        double w = md->dF_de + c2 * md->g_L * Dinv[i];
+        double w = md->dF_de + c2 * gL[i] * Dinv[i];
         double z = c2 * (r4[i] - md->g_a * da[i]) * Dinv[i];
         int nc = mu->ncross;
         for (int j = 0; j < nc; j++) {
@@ -114,32 +130,118 @@ static int assemble(const hs_model *m, hs_data *d, const double *x, const double
     return HS_OK;
 }
 
-/* One step of eq 7 exactly as the paper takes it. */
+/* The reflex rows of one muscle, linearised over the step (hs_reflex.c's model): every
+ * reflex state's increment is affine in the muscle's ds and p = ma . dq, and so is da.
+ * Stage k: dz_k = kappa (z_{k-1} + dz_{k-1} - z_k), stage 0 with the sensed signal Y at
+ * the linearised new state (its velocity ds/h); the references dr = rho (target + dtarget
+ * - r); da = (act + d_du du_eff) / (1/h - d_da) with du_eff = sat(u1 + z) - sat(u0 + z) +
+ * sat' dz.  reflex_chain returns da's (A, B, C) with given ds, p = 0 when solve = 0;
+ * with solve = 1 and the actual ds, p, it writes every increment into dxr. */
+typedef struct {
+    double kappa, rho, yF, yF_s, yF_p, act, d_du, d_da, dsat, sat_slope;
+} reflex_lin;
+
+static void reflex_setup(const hs_model *m, const hs_data *d, const double *x, const double *xr,
+                         const double *u0, const double *u1, double h, int i, reflex_lin *L) {
+    int nq = m->nq, nm = m->nmus, N = HS_REFLEX_STAGES;
+    const hs_muscle *mu = &m->muscles[i];
+    const hs_musdata *md = &d->mus[i];
+    double ih = 1.0 / h, c = N / d->reflex[HS_REFLEX_DELAY], cr = 1.0 / d->reflex[HS_REFLEX_T_REF];
+    double fm = mu->f_max * d->strength[i];
+    L->kappa = c / (c + ih);
+    L->rho = cr / (cr + ih);
+    L->yF = md->force / fm;
+    L->yF_s = -md->dF_de * mu->l_ceopt / fm;
+    L->yF_p = -md->dF_de / fm;
+    double zl = xr[(N - 1) * nm + i], s0, s1;
+    double ue = hs_reflex_saturate(u0[i] + zl, &L->sat_slope);
+    s0 = ue;
+    s1 = hs_reflex_saturate(u1[i] + zl, NULL);
+    L->dsat = s1 - s0;
+    L->act = hs_activation_rate(mu, ue, x[2 * nq + nm + i], &L->d_da, &L->d_du);
+}
+
+/* da = A + B ds + C p (solve = 0: returns A, B, C); solve = 1: the increments of muscle
+ * i's reflex states into dxr and da into *da_out for the actual ds, p. */
+static void reflex_chain(const hs_model *m, const hs_data *d, const double *x, const double *xr,
+                         double h, int i, const reflex_lin *L, double ds, double p, double *A,
+                         double *B, double *C, double *dxr, double *da_out) {
+    int nq = m->nq, nm = m->nmus, N = HS_REFLEX_STAGES;
+    double gl = d->reflex[HS_REFLEX_GAIN_LENGTH], gv = d->reflex[HS_REFLEX_GAIN_VELOCITY];
+    double gf = d->reflex[HS_REFLEX_GAIN_FORCE], ih = 1.0 / h;
+    double s = x[2 * nq + i], rs = xr[N * nm + i], rF = xr[(N + 1) * nm + i];
+    double denom = ih - L->d_da;
+    if (!dxr) {
+        /* coefficients (constant, of ds, of p) of each quantity, carried along the chain */
+        double rsA = L->rho * (s - rs), rsB = L->rho;
+        double rFA = L->rho * (L->yF - rF), rFB = L->rho * L->yF_s, rFC = L->rho * L->yF_p;
+        double yA = gl * (s - rs) - gf * (L->yF - rF) - gl * rsA + gf * rFA;
+        double yB = gv * ih + gl - gf * L->yF_s - gl * rsB + gf * rFB;
+        double yC = -gf * L->yF_p + gf * rFC;
+        double zA = L->kappa * (yA - xr[i]), zB = L->kappa * yB, zC = L->kappa * yC;
+        for (int k = 1; k < N; k++) {
+            zA = L->kappa * (xr[(k - 1) * nm + i] - xr[k * nm + i] + zA);
+            zB *= L->kappa;
+            zC *= L->kappa;
+        }
+        *A = (L->act + L->d_du * (L->dsat + L->sat_slope * zA)) / denom;
+        *B = L->d_du * L->sat_slope * zB / denom;
+        *C = L->d_du * L->sat_slope * zC / denom;
+        return;
+    }
+    double drs = L->rho * (s - rs + ds);
+    double dyF = L->yF_s * ds + L->yF_p * p;
+    double drF = L->rho * (L->yF + dyF - rF);
+    double Y = gl * (s + ds - rs - drs) + gv * ds * ih - gf * (L->yF + dyF - rF - drF);
+    double dz = L->kappa * (Y - xr[i]);
+    dxr[i] = dz;
+    for (int k = 1; k < N; k++) {
+        dz = L->kappa * (xr[(k - 1) * nm + i] + dz - xr[k * nm + i]);
+        dxr[k * nm + i] = dz;
+    }
+    dxr[N * nm + i] = drs;
+    dxr[(N + 1) * nm + i] = drF;
+    *da_out = (L->act + L->d_du * (L->dsat + L->sat_slope * dz)) / denom;
+}
+
+/* One step of eq 7 exactly as the paper takes it; with reflex, x also holds the reflex
+ * states (hs_reflex.c) after the nx of the plain model, and they step with it. */
 static int step_once(const hs_model *m, hs_data *d, double *x, double *xdot,
-                     const double *u0, const double *u1, double h) {
+                     const double *u0, const double *u1, double h, int reflex) {
     int nq = m->nq, nm = m->nmus, nx = m->nx;
+    int n = reflex ? nx + (HS_REFLEX_STAGES + 2) * nm : nx;
     if (!(h > 0.0) || !isfinite(h)) return HS_ERR_RANGE;
     if (!hs_all_finite(u0, nm) || !hs_all_finite(u1, nm)) return HS_ERR_NONFINITE;
+    if (reflex && !hs_all_finite(x + nx, n - nx)) return HS_ERR_NONFINITE;
     int rc = hs_evaluate(m, d, x, xdot, HS_EVAL_STEP);
     if (rc) return rc;
-    const double *qd = x + nq, *a = x + 2 * nq + nm;
+    const double *qd = x + nq, *a = x + 2 * nq + nm, *xr = x + nx;
     double ih = 1.0 / h;
     double *dx = d->xdnew;           /* the increment, later divided by h */
     double *dq = dx, *dqd = dx + nq, *ds = dx + 2 * nq, *da = dx + 2 * nq + nm;
-    double Dinv[HS_MAX_MUS], r4[HS_MAX_MUS];
+    double Dinv[HS_MAX_MUS], r4[HS_MAX_MUS], gL[HS_MAX_MUS], rB[HS_MAX_MUS], rC[HS_MAX_MUS];
+    reflex_lin RL[HS_MAX_MUS];
 
-    /* activation rows: (c + 1/h) da = act + d_du du */
-    for (int i = 0; i < nm; i++) {
-        double d_da, d_du, act = hs_activation_rate(&m->muscles[i], u0[i], a[i], &d_da, &d_du);
-        da[i] = (act + d_du * (u1[i] - u0[i])) / (-d_da + ih);
+    if (reflex) {
+        for (int i = 0; i < nm; i++) {
+            reflex_setup(m, d, x, xr, u0, u1, h, i, &RL[i]);
+            reflex_chain(m, d, x, xr, h, i, &RL[i], 0.0, 0.0, &da[i], &rB[i], &rC[i], NULL, NULL);
+        }
+    } else {
+        /* activation rows: (c + 1/h) da = act + d_du du */
+        for (int i = 0; i < nm; i++) {
+            double d_da, d_du, act = hs_activation_rate(&m->muscles[i], u0[i], a[i], &d_da, &d_du);
+            da[i] = (act + d_du * (u1[i] - u0[i])) / (-d_da + ih);
+        }
     }
+    const double *pB = reflex ? rB : NULL, *pC = reflex ? rC : NULL;
     int structured = hs_solve_is_structured(d);
-    rc = assemble(m, d, x, xdot, da, h, !structured, Dinv, r4);
+    rc = assemble(m, d, x, xdot, da, h, !structured, Dinv, r4, pB, pC, gL);
     if (rc) return rc;
     rc = structured ? hs_solve_structured(d, nq, d->K, d->rhs) : hs_lu_solve(nq, d->K, d->piv, d->rhs);
     if (rc == HS_ERR_SINGULAR && structured) {
         /* a singular diagonal block in a regular K: solve it whole */
-        rc = assemble(m, d, x, xdot, da, h, 1, Dinv, r4);
+        rc = assemble(m, d, x, xdot, da, h, 1, Dinv, r4, pB, pC, gL);
         if (!rc) rc = hs_lu_solve(nq, d->K, d->piv, d->rhs);
     }
     if (rc) return rc;
@@ -151,13 +253,20 @@ static int step_once(const hs_model *m, hs_data *d, double *x, double *xdot,
         const hs_muscle *mu = &m->muscles[i];
         const hs_musdata *md = &d->mus[i];
         double gq_dq = 0.0;
-        for (int j = 0; j < mu->ncross; j++) gq_dq -= md->g_L * md->ma[j] * dq[mu->dof[j]];
+        for (int j = 0; j < mu->ncross; j++) gq_dq -= gL[i] * md->ma[j] * dq[mu->dof[j]];
         ds[i] = (r4[i] - md->g_a * da[i] - gq_dq) * Dinv[i];
     }
+    if (reflex)
+        for (int i = 0; i < nm; i++) {
+            const hs_muscle *mu = &m->muscles[i];
+            double p = 0.0;
+            for (int j = 0; j < mu->ncross; j++) p += d->mus[i].ma[j] * dq[mu->dof[j]];
+            reflex_chain(m, d, x, xr, h, i, &RL[i], ds[i], p, NULL, NULL, NULL, dx + nx, &da[i]);
+        }
     double *xn = d->xnew;
-    for (int k = 0; k < nx; k++) xn[k] = x[k] + dx[k];
-    if (!state_plausible(m, xn)) return HS_ERR_DIVERGED;
-    for (int k = 0; k < nx; k++) { x[k] = xn[k]; xdot[k] = dx[k] * ih; }
+    for (int k = 0; k < n; k++) xn[k] = x[k] + dx[k];
+    if (!state_plausible(m, xn) || (reflex && !reflex_plausible(m, xn + nx))) return HS_ERR_DIVERGED;
+    for (int k = 0; k < n; k++) { x[k] = xn[k]; xdot[k] = dx[k] * ih; }
     return HS_OK;
 }
 
@@ -165,8 +274,6 @@ static int step_once(const hs_model *m, hs_data *d, double *x, double *xdot,
  * HS_SPLIT_DS (hs_limits.h) has left the region where one linearisation describes it (a
  * tendon going slack, a joint reaching its limit within the step): it is retried as two
  * half steps. */
-#define HS_MAX_X (2 * HS_MAX_DOF + 2 * HS_MAX_MUS)
-
 static int step_is_small(const hs_model *m, const double *x0, const double *x1) {
     int nq = m->nq, nm = m->nmus;
     for (int j = 0; j < nq; j++) if (fabs(x1[j] - x0[j]) > HS_SPLIT_DQ) return 0;
@@ -175,12 +282,12 @@ static int step_is_small(const hs_model *m, const double *x0, const double *x1) 
 }
 
 static int step_split(const hs_model *m, hs_data *d, double *x, double *xdot,
-                      const double *u0, const double *u1, double h, int halvings) {
-    int nx = m->nx, nm = m->nmus;
-    double xa[HS_MAX_X], xda[HS_MAX_X], um[HS_MAX_MUS];
+                      const double *u0, const double *u1, double h, int halvings, int reflex) {
+    int nm = m->nmus, nx = m->nx + (reflex ? (HS_REFLEX_STAGES + 2) * nm : 0);
+    double xa[HS_MAX_XR], xda[HS_MAX_XR], um[HS_MAX_MUS];
     memcpy(xa, x, sizeof(double) * nx);
     memcpy(xda, xdot, sizeof(double) * nx);
-    int rc = step_once(m, d, xa, xda, u0, u1, h);
+    int rc = step_once(m, d, xa, xda, u0, u1, h, reflex);
     if (rc == HS_OK && (halvings == 0 || step_is_small(m, x, xa))) {
         memcpy(x, xa, sizeof(double) * nx);
         memcpy(xdot, xda, sizeof(double) * nx);
@@ -191,8 +298,8 @@ static int step_split(const hs_model *m, hs_data *d, double *x, double *xdot,
     for (int i = 0; i < nm; i++) um[i] = 0.5 * (u0[i] + u1[i]);
     memcpy(xa, x, sizeof(double) * nx);
     memcpy(xda, xdot, sizeof(double) * nx);
-    rc = step_split(m, d, xa, xda, u0, um, 0.5 * h, halvings - 1);
-    if (rc == HS_OK) rc = step_split(m, d, xa, xda, um, u1, 0.5 * h, halvings - 1);
+    rc = step_split(m, d, xa, xda, u0, um, 0.5 * h, halvings - 1, reflex);
+    if (rc == HS_OK) rc = step_split(m, d, xa, xda, um, u1, 0.5 * h, halvings - 1, reflex);
     if (rc) return rc;
     memcpy(x, xa, sizeof(double) * nx);
     memcpy(xdot, xda, sizeof(double) * nx);
@@ -201,8 +308,25 @@ static int step_split(const hs_model *m, hs_data *d, double *x, double *xdot,
 
 int hs_step(const hs_model *m, hs_data *d, double *x, double *xdot,
             const double *u0, const double *u1, double h) {
-    if (d->max_halvings <= 0) return step_once(m, d, x, xdot, u0, u1, h);
-    return step_split(m, d, x, xdot, u0, u1, h, d->max_halvings);
+    if (d->max_halvings <= 0) return step_once(m, d, x, xdot, u0, u1, h, 0);
+    return step_split(m, d, x, xdot, u0, u1, h, d->max_halvings, 0);
+}
+
+int hs_reflex_step(const hs_model *m, hs_data *d, double *x, double *xdot,
+                   const double *u0, const double *u1, double h) {
+    if (d->max_halvings <= 0) return step_once(m, d, x, xdot, u0, u1, h, 1);
+    return step_split(m, d, x, xdot, u0, u1, h, d->max_halvings, 1);
+}
+
+int hs_reflex_simulate(const hs_model *m, hs_data *d, double *x, double *xdot, const double *u,
+                       int nsteps, double h, double *trajectory) {
+    int n = hs_reflex_state_size(m), nm = m->nmus;
+    for (int k = 0; k < nsteps; k++) {
+        int rc = hs_reflex_step(m, d, x, xdot, u + (size_t)k * nm, u + (size_t)(k + 1) * nm, h);
+        if (rc) return rc;
+        if (trajectory) memcpy(trajectory + (size_t)k * n, x, sizeof(double) * n);
+    }
+    return HS_OK;
 }
 
 int hs_set_max_halvings(hs_data *d, int n) {

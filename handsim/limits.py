@@ -29,6 +29,36 @@ SPLIT_DQ = 0.1        # rad
 SPLIT_DS = 0.1        # optimal fibre lengths
 FMU_HALVINGS = 6      # the FMU's solver.subdivide = true: split at most this deep
 
+# Stretch reflexes (hs_reflex.c): per muscle, excitation = sat(command + z), z the last of
+# REFLEX_STAGES first-order lags (delay / REFLEX_STAGES each) of the sensed signal
+#   y = gain_length (s - r_s) + gain_velocity ds/dt - gain_force (F/F_max - r_F),
+# r_s, r_F following s and F/F_max through a first-order filter of t_ref. One table for the
+# core's checks, the FMU's reflex.* parameters and the Python API: (name, start, min, max,
+# unit, what it is). Gains 0 (the default) switch the reflex off: the plain model, bit for bit.
+REFLEX_STAGES = 4
+REFLEX_PARAMETERS = (
+    ("gain_length", 0.0, 0.0, 100.0, "1",
+     "spindle length gain: excitation per optimal fibre length of stretch beyond the reference"),
+    ("gain_velocity", 0.0, 0.0, 10.0, "s",
+     "spindle velocity gain: excitation per optimal fibre length per second of lengthening"),
+    ("gain_force", 0.0, -10.0, 10.0, "1",
+     "tendon-organ gain: excitation removed per F_max of tension above the reference "
+     "(> 0 autogenic inhibition, < 0 positive force feedback)"),
+    ("delay", 0.025, 0.001, 0.2, "s",
+     "loop delay (mean delay of the lag chain); hand short-latency stretch reflexes ~0.025-0.03 s, "
+     "shorter values are for analysis only"),
+    ("t_ref", 0.5, 0.01, 1000.0, "s",
+     "time constant of the filter the length and force references follow (slow: the reflex resists "
+     "perturbations, not voluntary motion, which the reference follows)"),
+)
+REFLEX_NAMES = tuple(p[0] for p in REFLEX_PARAMETERS)
+REFLEX_DEFAULTS = {p[0]: p[1] for p in REFLEX_PARAMETERS}
+REFLEX_RANGES = {p[0]: (p[2], p[3]) for p in REFLEX_PARAMETERS}
+# The reflex's excitation is command + reflex signal, saturated C1-smoothly: exactly the
+# identity on [0, 1] (a command alone is never changed), bending over this width outside to
+# the floor -width/2 and the ceiling 1 + width/2 (the activation rate of eq 3 stays positive).
+REFLEX_SATURATION_WIDTH = 0.02
+
 # The fingertips that can take an external force, in the order of the core's tip index.
 FINGERTIPS = ("thumb", "index", "middle", "ring", "little")
 AXES = ("x", "y", "z")        # components of a tip force or position, base frame
@@ -75,7 +105,22 @@ def header(max_mus: int | None = None) -> str:
             f"{', '.join(f'{i} {t}' for i, t in enumerate(FINGERTIPS))} */",
             f"#define {'HS_SPLIT_DQ':<{width}}{SPLIT_DQ!r}  /* rad: a step moving a joint further is split */",
             f"#define {'HS_SPLIT_DS':<{width}}{SPLIT_DS!r}  /* optimal fibre lengths, likewise */",
-            f"#define {'HS_FMU_HALVINGS':<{width}}{FMU_HALVINGS}  /* the FMU's solver.subdivide depth */", ""]
+            f"#define {'HS_FMU_HALVINGS':<{width}}{FMU_HALVINGS}  /* the FMU's solver.subdivide depth */", "",
+            f"#define {'HS_REFLEX_STAGES':<{width}}{REFLEX_STAGES}  /* lag stages of the reflex delay */",
+            f"#define {'HS_REFLEX_NPAR':<{width}}{len(REFLEX_PARAMETERS)}  /* reflex parameters, in this order: */",
+            f"#define {'HS_REFLEX_SAT_WIDTH':<{width}} {REFLEX_SATURATION_WIDTH!r}  /* excitation saturation width */"]
+    for k, (name, start, lo, hi, unit, _) in enumerate(REFLEX_PARAMETERS):
+        up = name.upper()
+        out += [f"#define HS_REFLEX_{up} {k}",
+                f"#define HS_REFLEX_{up}_START {start!r}",
+                f"#define HS_REFLEX_{up}_MIN {lo!r}",
+                f"#define HS_REFLEX_{up}_MAX {hi!r}  /* {unit} */"]
+    out += ["static const char *const hs_reflex_names[HS_REFLEX_NPAR] = {",
+            *[f"    {c_string(p[0])}," for p in REFLEX_PARAMETERS], "};",
+            f"static const double hs_reflex_min[HS_REFLEX_NPAR] = {{{', '.join(repr(p[2]) for p in REFLEX_PARAMETERS)}}};",
+            f"static const double hs_reflex_max[HS_REFLEX_NPAR] = {{{', '.join(repr(p[3]) for p in REFLEX_PARAMETERS)}}};",
+            f"static const double hs_reflex_start[HS_REFLEX_NPAR] = {{{', '.join(repr(p[1]) for p in REFLEX_PARAMETERS)}}};",
+            ""]
     out += [f"#define {n:<{width}}{'(%d)' % c if c < 0 else c}  /* {text} */" for n, c, text in ERRORS]
     out += ["", "/* What a return code means (for messages). */",
             "static inline const char *hs_error_string(int code) {", "    switch (code) {"]

@@ -185,6 +185,9 @@ class Model:
         self.muscle_names = tuple(mu["name"] for mu in spec["muscles"])
         self.nq, self.nmus = len(self.dof_names), len(self.muscle_names)
         self.nx = 2 * self.nq + 2 * self.nmus
+        # with stretch reflexes: the extended state [x, lag states, references] (hs_reflex.c)
+        self.nxr = self.nx + (limits.REFLEX_STAGES + 2) * self.nmus
+        self.reflex = dict(limits.REFLEX_DEFAULTS)
         self.guid = codegen.model_guid(spec)
         self.q_range = np.array([d["range"] for d in spec["dofs"]], dtype=float)
         self.q_pep = np.array([d["q_pep"] for d in spec["dofs"]], dtype=float)
@@ -228,6 +231,16 @@ class Model:
         L.hs_simulate_batch.argtypes = [vp, vp, ctypes.c_int, _P, _P, _P, ctypes.c_int, ctypes.c_int,
                                         ctypes.c_double, _P, ip]
         L.hs_solve_info.argtypes = [vp, ctypes.POINTER(ctypes.c_int), ctypes.POINTER(ctypes.c_int)]
+        L.hs_reflex_state_size.argtypes = [vp]
+        L.hs_set_reflex.argtypes = [vp, ctypes.c_int, ctypes.c_double]
+        L.hs_get_reflex.argtypes = [vp, ctypes.c_int]
+        L.hs_get_reflex.restype = ctypes.c_double
+        L.hs_reflex_active.argtypes = [vp]
+        L.hs_reflex_init.argtypes = [vp, vp, _P, _P]
+        L.hs_reflex_jacobians.argtypes = [vp, vp, _P, _P, _P, _P, _P, _P, _P]
+        L.hs_reflex_step.argtypes = [vp, vp, _P, _P, _P, _P, ctypes.c_double]
+        L.hs_reflex_simulate.argtypes = [vp, vp, _P, _P, _P, ctypes.c_int, ctypes.c_double, _P]
+        L.hs_reflex_excitation.argtypes = [vp, vp, _P, _P, _P]
 
     def _check(self, fn: str, rc: int):
         if rc:
@@ -253,6 +266,92 @@ class Model:
         for i, k in parameters.strengths(strength, self.muscle_names).items():
             self._check("hs_set_strength", self._lib.hs_set_strength(self._m, self._d, i, k))
             self.strength[i] = k
+
+    # --- stretch reflexes (hs_reflex.c) ----------------------------------------------
+    def set_reflex(self, **params):
+        """Set stretch-reflex parameters of this instance (the FMU's reflex.*): gain_length,
+        gain_velocity, gain_force, delay (s), t_ref (s); ranges in limits.REFLEX_PARAMETERS.
+        All gains 0 (the default) is no reflex. A value out of range or an unknown name
+        raises ValueError naming it; nothing is changed then."""
+        for name, value in params.items():
+            if name not in limits.REFLEX_RANGES:
+                raise ValueError(f"unknown reflex parameter {name!r}: one of {', '.join(limits.REFLEX_NAMES)}")
+            lo, hi = limits.REFLEX_RANGES[name]
+            if not (isinstance(value, (int, float, np.number)) and np.isfinite(value) and lo <= value <= hi):
+                raise ValueError(f"reflex {name} = {value!r} is out of range [{lo:g}, {hi:g}]")
+        for name, value in params.items():
+            self._check("hs_set_reflex", self._lib.hs_set_reflex(self._d, limits.REFLEX_NAMES.index(name),
+                                                                 float(value)))
+            self.reflex[name] = float(value)
+
+    @property
+    def reflex_active(self) -> bool:
+        return bool(self._lib.hs_reflex_active(self._d))
+
+    def reflex_state(self, x) -> np.ndarray:
+        """The extended state (nxr) from a plain state x: nothing in transit, the
+        references at x's fibre lengths and tensions."""
+        x = _vector("x", x, self.nx)
+        X = np.empty(self.nxr)
+        self._check("hs_reflex_init", self._lib.hs_reflex_init(self._m, self._d, _ptr(x), _ptr(X)))
+        return X
+
+    def reflex_split(self, X):
+        """(x, z (stages, nmus), r_s, r_F) views of an extended state."""
+        nx, nm, N = self.nx, self.nmus, limits.REFLEX_STAGES
+        return (X[:nx], X[nx:nx + N * nm].reshape(N, nm), X[nx + N * nm:nx + (N + 1) * nm],
+                X[nx + (N + 1) * nm:])
+
+    def reflex_residual(self, X, Xdot, u) -> np.ndarray:
+        X, Xd, u = _vector("X", X, self.nxr), _vector("Xdot", Xdot, self.nxr), _vector("u", u, self.nmus)
+        f = np.empty(self.nxr)
+        self._check("hs_reflex_jacobians", self._lib.hs_reflex_jacobians(
+            self._m, self._d, _ptr(X), _ptr(Xd), _ptr(u), _ptr(f), None, None, None))
+        return f
+
+    def reflex_jacobians(self, X, Xdot, u):
+        """Dense df/dX, df/dXdot (nxr, nxr), df/du (nxr, nmus) of the model with reflexes."""
+        X, Xd, u = _vector("X", X, self.nxr), _vector("Xdot", Xdot, self.nxr), _vector("u", u, self.nmus)
+        n = self.nxr
+        fx, fxd, fu = np.empty((n, n)), np.empty((n, n)), np.empty((n, self.nmus))
+        self._check("hs_reflex_jacobians", self._lib.hs_reflex_jacobians(
+            self._m, self._d, _ptr(X), _ptr(Xd), _ptr(u), None, _ptr(fx), _ptr(fxd), _ptr(fu)))
+        return fx, fxd, fu
+
+    def reflex_step(self, X, Xdot, u0, u1, h: float):
+        X = _vector("X", X, self.nxr).copy()
+        Xd = _vector("Xdot", Xdot, self.nxr).copy()
+        u0, u1 = _vector("u0", u0, self.nmus), _vector("u1", u1, self.nmus)
+        if not (np.isfinite(h) and h > 0):
+            raise ValueError(f"h must be a positive finite step in seconds, got {h!r}")
+        self._check("hs_reflex_step", self._lib.hs_reflex_step(self._m, self._d, _ptr(X), _ptr(Xd), _ptr(u0),
+                                                               _ptr(u1), float(h)))
+        return X, Xd
+
+    def reflex_simulate_steps(self, X, Xdot, u_table, h: float, trajectory: bool = True):
+        """simulate_steps on the extended state: returns (X, Xdot, states (nsteps, nxr) or None)."""
+        X = _vector("X", X, self.nxr).copy()
+        Xd = _vector("Xdot", Xdot, self.nxr).copy()
+        u = np.ascontiguousarray(u_table, dtype=np.float64)
+        if u.ndim != 2 or u.shape[1] != self.nmus or u.shape[0] < 2:
+            raise ValueError(f"u_table must have shape (nsteps+1, {self.nmus}), got {u.shape}")
+        if not np.all(np.isfinite(u)):
+            raise ValueError("u_table has a non-finite value")
+        if not (np.isfinite(h) and h > 0):
+            raise ValueError(f"h must be a positive finite step in seconds, got {h!r}")
+        n = u.shape[0] - 1
+        traj = np.empty((n, self.nxr)) if trajectory else None
+        rc = self._lib.hs_reflex_simulate(self._m, self._d, _ptr(X), _ptr(Xd), _ptr(u), n, float(h), _ptr(traj))
+        self._check("hs_reflex_simulate", rc)
+        return X, Xd, traj
+
+    def reflex_excitation(self, X, u) -> np.ndarray:
+        """The excitations the muscles receive: sat(u + the reflex signal arriving now)."""
+        X, u = _vector("X", X, self.nxr), _vector("u", u, self.nmus)
+        out = np.empty(self.nmus)
+        self._check("hs_reflex_excitation", self._lib.hs_reflex_excitation(self._m, self._d, _ptr(X), _ptr(u),
+                                                                           _ptr(out)))
+        return out
 
     # --- state layout -------------------------------------------------------------
     def split(self, x):
