@@ -79,7 +79,7 @@ typedef struct {
     double force[HS_FMU_NMUS];
     double tip_pos[HS_NTIP * 3], tip_vel[HS_NTIP * 3], tip_quat[HS_NTIP * 4];
     double clamp_warned[HS_FMU_NMUS]; /* the out-of-range excitation last warned about (NaN: none) */
-    double x_good[HS_FMU_NX], xdot_good[HS_FMU_NX];
+    double x_good[HS_FMU_NXR], xdot_good[HS_FMU_NXR];
     hs_data d;
 } hs_fmu3;
 
@@ -180,7 +180,7 @@ static int past_initialization(int mode) { return mode >= ST_STEP_COMPLETE; }
 /* ---- variables ----------------------------------------------------------------- */
 
 typedef enum { V_NONE, V_TIME, V_SOLVER_H, V_GRAVITY, V_SUBDIVIDE, V_START_EQ, V_Q0, V_A0, V_EXC, V_TIP, V_Q, V_QD,
-               V_ACT, V_FORCE, V_TIP_POS, V_TIP_VEL, V_TIP_QUAT, V_STRENGTH_ALL, V_STRENGTH } vkind;
+               V_ACT, V_FORCE, V_TIP_POS, V_TIP_VEL, V_TIP_QUAT, V_STRENGTH_ALL, V_STRENGTH, V_REFLEX } vkind;
 
 static vkind lookup(fmi3ValueReference vr, int *k) {
     static const struct { unsigned start; vkind kind; } blocks[] = {
@@ -189,7 +189,7 @@ static vkind lookup(fmi3ValueReference vr, int *k) {
         {HS_FMU_VR_A0, V_A0}, {HS_FMU_VR_EXCITATION, V_EXC}, {HS_FMU_VR_TIP_FORCE, V_TIP}, {HS_FMU_VR_Q, V_Q},
         {HS_FMU_VR_QD, V_QD}, {HS_FMU_VR_ACTIVATION, V_ACT}, {HS_FMU_VR_FORCE, V_FORCE},
         {HS_FMU_VR_TIP_POS, V_TIP_POS}, {HS_FMU_VR_TIP_VEL, V_TIP_VEL}, {HS_FMU_VR_TIP_QUAT, V_TIP_QUAT},
-        {HS_FMU_VR_STRENGTH_ALL, V_STRENGTH_ALL}, {HS_FMU_VR_STRENGTH, V_STRENGTH},
+        {HS_FMU_VR_STRENGTH_ALL, V_STRENGTH_ALL}, {HS_FMU_VR_STRENGTH, V_STRENGTH}, {HS_FMU_VR_REFLEX, V_REFLEX},
         {HS_FMU_VR_END, V_NONE}};
     if (vr >= HS_FMU_VR_END) return V_NONE;
     for (int b = (int)(sizeof blocks / sizeof blocks[0]) - 2; b >= 0; b--)
@@ -228,6 +228,7 @@ static const char *var_name(vkind kind, int k, char *buf, size_t n) {
     case V_TIP_QUAT: snprintf(buf, n, "fingertip_orientation.%s.%c", hs_fmu_tip_names[k / 4], "wxyz"[k % 4]); break;
     case V_STRENGTH_ALL: snprintf(buf, n, "strength"); break;
     case V_STRENGTH: snprintf(buf, n, "strength.%s", hs_fmu_muscle_names[k]); break;
+    case V_REFLEX: snprintf(buf, n, "reflex.%s", hs_reflex_names[k]); break;
     default: snprintf(buf, n, "?"); break;
     }
     return buf;
@@ -268,9 +269,15 @@ static void apply_strength(hs_fmu3 *f) {
     for (int i = 0; i < HS_FMU_NMUS; i++) hs_set_strength(f->m, &f->d, i, f->v.strength_all * f->v.strength[i]);
 }
 
+/* The stretch-reflex parameters in the core (each checked when it was set). */
+static void apply_reflex(hs_fmu3 *f) {
+    for (int k = 0; k < HS_REFLEX_NPAR; k++) hs_set_reflex(&f->d, k, f->v.reflex[k]);
+}
+
 static void apply_settings(hs_fmu3 *f) {
     hs_set_gravity(&f->d, f->v.gravity);
     apply_strength(f);
+    apply_reflex(f);
     hs_set_max_halvings(&f->d, f->v.subdivide ? HS_FMU_HALVINGS : 0);
     for (int t = 0; t < HS_NTIP; t++) hs_set_tip_force(&f->d, t, &f->v.tip[3 * t]);
     f->force_valid = f->tips_valid = 0;
@@ -285,6 +292,7 @@ static void set_defaults(hs_fmu3 *f) {
     v->start_equilibrium = 1;
     v->strength_all = 1.0;
     for (int i = 0; i < HS_FMU_NMUS; i++) v->strength[i] = 1.0;
+    for (int k = 0; k < HS_REFLEX_NPAR; k++) v->reflex[k] = hs_reflex_start[k];
     v->h = f->m->h_default;
     memcpy(v->q0, f->m->q_start, sizeof v->q0);
     for (int i = 0; i < HS_FMU_NMUS; i++) f->clamp_warned[i] = NAN;
@@ -309,6 +317,10 @@ static fmi3Status ensure_state(hs_fmu3 *f, const char *fn) {
         if (rc) return refuse(f, "%s: no rest state at the start posture q0 with activations a0: %s (code %d)", fn,
                               hs_error_string(rc), rc);
     }
+    /* the reflex states: nothing in transit, the references at the start's fibres */
+    rc = hs_reflex_init(f->m, &f->d, v->x, v->x);
+    if (rc) return refuse(f, "%s: the reflex states cannot start at this state: %s (code %d)", fn,
+                          hs_error_string(rc), rc);
     memset(v->xdot, 0, sizeof v->xdot);
     v->start_valid = 1;
     f->force_valid = f->tips_valid = 0;
@@ -552,6 +564,7 @@ fmi3Status fmi3GetFloat64(fmi3Instance instance, const fmi3ValueReference vr[], 
             break;
         case V_STRENGTH_ALL: values[j++] = v->strength_all; break;
         case V_STRENGTH: values[j++] = v->strength[k]; break;
+        case V_REFLEX: values[j++] = v->reflex[k]; break;
         case V_TIP_POS: case V_TIP_VEL: case V_TIP_QUAT:
             if (ensure_tips(f, fn) != fmi3OK) return fmi3Error;
             values[j++] = kind == V_TIP_POS ? f->tip_pos[k] : kind == V_TIP_VEL ? f->tip_vel[k] : f->tip_quat[k];
@@ -585,6 +598,8 @@ static fmi3Status check_value(hs_fmu3 *f, vkind kind, int k, int e, fmi3ValueRef
     if ((kind == V_STRENGTH_ALL || kind == V_STRENGTH) && !valid_strengths(&x, 1))
         return refuse(f, "%s: %s = %g is out of range: a strength factor must be in [%g, %g]", fn, name, x,
                       HS_FMU_MIN_STRENGTH, HS_FMU_MAX_STRENGTH);
+    if (kind == V_REFLEX && !(x >= hs_reflex_min[k] && x <= hs_reflex_max[k]))
+        return refuse(f, "%s: %s = %g is out of range [%g, %g]", fn, name, x, hs_reflex_min[k], hs_reflex_max[k]);
     if (kind == V_SOLVER_H && !valid_solver_step(&x, 1))
         return refuse(f, "%s: solver.h = %g s is out of range: it must be >= %g s and <= %g s", fn, x,
                       HS_FMU_MIN_SOLVER_H, HS_FMU_MAX_SOLVER_H);
@@ -648,6 +663,17 @@ fmi3Status fmi3SetFloat64(fmi3Instance instance, const fmi3ValueReference vr[], 
             f->force_valid = 0;
             if (!past_initialization(v->mode)) v->start_valid = 0;   /* the start balances other forces */
             break;
+        case V_REFLEX: {
+            /* switched on: the reflex states start from this state (nothing in transit, the
+             * references at the fibres' lengths and forces now); before the start state
+             * exists, its computation starts them */
+            int was_on = hs_reflex_active(&f->d);
+            v->reflex[k] = x;
+            hs_set_reflex(&f->d, k, x);
+            if (!was_on && hs_reflex_active(&f->d) && (past_initialization(v->mode) || v->start_valid))
+                hs_reflex_init(f->m, &f->d, v->x, v->x);   /* a valid state: it cannot fail */
+            break;
+        }
         default: break;
         }
         j += n_values(kind);
@@ -757,7 +783,7 @@ fmi3Status fmi3SetClock(fmi3Instance instance, const fmi3ValueReference vr[], si
 
 /* Serialized layout: the FMI 2.0 glue's (fmi2_hand.c), so a state moves between the two */
 #define SER_MAGIC "HSFMUST\0"
-#define SER_VERSION 5u
+#define SER_VERSION 6u   /* 6: reflexes */
 #define SER_GUID_LEN 48
 #define SER_HEADER_FIELDS(X) X(magic, 8) X(version, 4) X(header, 4) X(total, 8) X(nq, 4) X(nm, 4) \
     X(guid, SER_GUID_LEN)
@@ -936,9 +962,12 @@ fmi3Status fmi3DoStep(fmi3Instance instance, fmi3Float64 currentCommunicationPoi
     memcpy(f->x_good, v->x, sizeof v->x);
     memcpy(f->xdot_good, v->xdot, sizeof v->xdot);
     f->force_valid = f->tips_valid = 0;
-    int rc = hs_step(m, &f->d, v->x, v->xdot, v->u_prev, v->u, hk);
+    /* the plain model's step unless a reflex gain is on (then the reflex states step with it) */
+    int (*step)(const hs_model *, hs_data *, double *, double *, const double *, const double *, double) =
+        hs_reflex_active(&f->d) ? hs_reflex_step : hs_step;
+    int rc = step(m, &f->d, v->x, v->xdot, v->u_prev, v->u, hk);
     long k = 1;
-    for (; k < n && rc == HS_OK; k++) rc = hs_step(m, &f->d, v->x, v->xdot, v->u, v->u, hk);
+    for (; k < n && rc == HS_OK; k++) rc = step(m, &f->d, v->x, v->xdot, v->u, v->u, hk);
     if (rc != HS_OK) {
         /* the step is rejected, not the instance: back to the last good communication point */
         memcpy(v->x, f->x_good, sizeof v->x);

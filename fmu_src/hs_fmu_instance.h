@@ -52,15 +52,18 @@ static const char *const HS_FMU_STATE_NAMES[ST_COUNT] = {
     REAL(time, finite_values) REAL(start_time, finite_values) REAL(h, valid_solver_step)   \
     ARRAY(q0, HS_FMU_NQ, finite_values) ARRAY(a0, HS_FMU_NMUS, unit_values)                \
     ARRAY(u, HS_FMU_NMUS, unit_values) ARRAY(u_prev, HS_FMU_NMUS, unit_values)             \
-    ARRAY(tip, HS_FMU_NTIPF, finite_values) ARRAY(x, HS_FMU_NX, finite_values)             \
-    ARRAY(xdot, HS_FMU_NX, finite_values) REAL(strength_all, valid_strengths)                \
-    ARRAY(strength, HS_FMU_NMUS, valid_strengths)
+    ARRAY(tip, HS_FMU_NTIPF, finite_values) ARRAY(x, HS_FMU_NXR, finite_values)            \
+    ARRAY(xdot, HS_FMU_NXR, finite_values) REAL(strength_all, valid_strengths)               \
+    ARRAY(strength, HS_FMU_NMUS, valid_strengths) ARRAY(reflex, HS_REFLEX_NPAR, valid_reflex)
 
 /* mode: the state; gravity, subdivide, start_equilibrium: the Boolean parameters;
  * start_valid: x holds the start state (before stepping); time, start_time (s); h: solver.h; q0, a0: start
  * posture and activations; u: excitations held over the next doStep, u_prev: over the
  * previous one (eq 7's u_n); tip: fingertip forces; x, xdot: the stepper's state;
- * strength_all, strength: the factors on F_max (global, per muscle). */
+ * strength_all, strength: the factors on F_max (global, per muscle); reflex: the
+ * stretch-reflex parameters (hs_limits.h's order).  x and xdot hold the plain state and then
+ * the reflex states (hs_reflex.c), which follow the plain state only while a gain is on:
+ * switching the reflex on starts them from the state of that moment. */
 #define HS_DECLARE_INT(name, check) int name;
 #define HS_DECLARE_REAL(name, check) double name;
 #define HS_DECLARE_ARRAY(name, n, check) double name[n];
@@ -80,6 +83,11 @@ static inline int unit_values(const double *a, size_t n) {
 }
 static inline int valid_strengths(const double *k, size_t n) {
     for (size_t i = 0; i < n; i++) if (!(k[i] >= HS_FMU_MIN_STRENGTH && k[i] <= HS_FMU_MAX_STRENGTH)) return 0;
+    return 1;
+}
+static inline int valid_reflex(const double *r, size_t n) {
+    if (n != HS_REFLEX_NPAR) return 0;
+    for (size_t k = 0; k < n; k++) if (!(r[k] >= hs_reflex_min[k] && r[k] <= hs_reflex_max[k])) return 0;
     return 1;
 }
 static inline int valid_solver_step(const double *h, size_t n) {

@@ -235,6 +235,13 @@ def variables(spec: dict) -> list[Variable]:
         add(name=f"strength.{name}", type="Real", causality="parameter", variability="tunable", start=1.0,
             unit="1", min=lo, max=hi, group="strength", index=i,
             description=f"factor on {name}'s F_max (times the global strength); 1: the model's F_max")
+    # stretch reflexes (hs_reflex.c), off with every gain 0; tunable: a master may switch them on,
+    # off or retune them between steps (the reflex states start from the state of that moment)
+    for k, (name, start, lo, hi, unit, text) in enumerate(limits.REFLEX_PARAMETERS):
+        add(name=f"reflex.{name}", type="Real", causality="parameter", variability="tunable", start=start,
+            unit=unit, min=lo, max=hi, group="reflex", index=k,
+            description=f"stretch reflex of every muscle: {text}" +
+                        ("; all gains 0 (the default): no reflex, the plain model" if name.startswith("gain") else ""))
     return out
 
 
@@ -470,6 +477,7 @@ def config_header(spec: dict, starts: dict[str, int] | None = None) -> str:
         f"#define HS_FMU_NQ {nq}",
         f"#define HS_FMU_NMUS {nm}",
         f"#define HS_FMU_NX {2 * nq + 2 * nm}",
+        f"#define HS_FMU_NXR (HS_FMU_NX + (HS_REFLEX_STAGES + 2) * HS_FMU_NMUS)  /* with the reflex states */",
         f"#define HS_FMU_MAX_SOLVER_H {_real(MAX_SOLVER_H)}",
         f"#define HS_FMU_MIN_SOLVER_H {_real(MIN_SOLVER_H)}",
         f"#define HS_FMU_Q0_MARGIN {_real(Q0_MARGIN)}",
@@ -481,7 +489,7 @@ def config_header(spec: dict, starts: dict[str, int] | None = None) -> str:
         "/* value references: one block per variable group */",
     ]
     for group in (("time",) if "time" in starts else ()) + ("solver_h", "gravity", "subdivide", "start_eq", "q0", "a0", "excitation", "tip_force", "q", "qd",
-                  "activation", "force", "tip_pos", "tip_vel", "tip_quat", "strength_all", "strength", "end"):
+                  "activation", "force", "tip_pos", "tip_vel", "tip_quat", "strength_all", "strength", "reflex", "end"):
         lines.append(f"#define HS_FMU_VR_{group.upper()} {starts[group]}")
     lines += ["", "static const char *const hs_fmu_dof_names[HS_FMU_NQ] = {"]
     lines += [f"    {c_string(d['name'])}," for d in spec["dofs"]]

@@ -240,6 +240,19 @@ def test_simulate_fmu_gives_the_fmi2_results(fmu3, hand_fmu):
     assert max(np.ptp(two[n]) for n in two.dtype.names if n.startswith("q.")) > 0.1     # the hand moved
 
 
+def test_reflex_through_simulate_fmu_gives_the_fmi2_results(fmu3, hand_fmu):
+    """The reflex.* parameters set as start values: the FMI 3.0 FMU equals the FMI 2.0 one
+    (the same glue semantics over the same core), and the reflex changes the motion."""
+    reflex = {"reflex.gain_length": 1.0, "reflex.gain_velocity": 0.1, "reflex.gain_force": 0.2,
+              "reflex.delay": 0.03, "reflex.t_ref": 0.4}
+    two = simulate_fmu_paper_test(hand_fmu, t_end=1.2, start_values=reflex)
+    three = simulate_fmu_paper_test(fmu3, t_end=1.2, start_values=reflex, fmi_type="CoSimulation")
+    plain = simulate_fmu_paper_test(hand_fmu, t_end=1.2)
+    for name in two.dtype.names:
+        np.testing.assert_allclose(three[name], two[name], rtol=0, atol=1e-12, err_msg=name)
+    assert max(np.abs(two[n] - plain[n]).max() for n in two.dtype.names if n.startswith("q.")) > 0.01
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("model", MODELS)
 def test_user_loop_gives_the_fmi2_results(fmu3_build, model, tmp_path):

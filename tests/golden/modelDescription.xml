@@ -12,6 +12,7 @@
       <File name="hs_params.c" />
       <File name="hs_batch.c" />
       <File name="hs_equilibrium.c" />
+      <File name="hs_reflex.c" />
       <File name="hs_tables.c" />
     </SourceFiles>
   </CoSimulation>
@@ -817,6 +818,21 @@
     </ScalarVariable>
     <ScalarVariable name="strength.APL" valueReference="255" description="factor on APL's F_max (times the global strength); 1: the model's F_max" causality="parameter" variability="tunable">
       <Real unit="1" min="0.01" max="10.0" start="1.0" />
+    </ScalarVariable>
+    <ScalarVariable name="reflex.gain_length" valueReference="256" description="stretch reflex of every muscle: spindle length gain: excitation per optimal fibre length of stretch beyond the reference; all gains 0 (the default): no reflex, the plain model" causality="parameter" variability="tunable">
+      <Real unit="1" min="0.0" max="100.0" start="0.0" />
+    </ScalarVariable>
+    <ScalarVariable name="reflex.gain_velocity" valueReference="257" description="stretch reflex of every muscle: spindle velocity gain: excitation per optimal fibre length per second of lengthening; all gains 0 (the default): no reflex, the plain model" causality="parameter" variability="tunable">
+      <Real unit="s" min="0.0" max="10.0" start="0.0" />
+    </ScalarVariable>
+    <ScalarVariable name="reflex.gain_force" valueReference="258" description="stretch reflex of every muscle: tendon-organ gain: excitation removed per F_max of tension above the reference (&gt; 0 autogenic inhibition, &lt; 0 positive force feedback); all gains 0 (the default): no reflex, the plain model" causality="parameter" variability="tunable">
+      <Real unit="1" min="-10.0" max="10.0" start="0.0" />
+    </ScalarVariable>
+    <ScalarVariable name="reflex.delay" valueReference="259" description="stretch reflex of every muscle: loop delay (mean delay of the lag chain); hand short-latency stretch reflexes ~0.025-0.03 s, shorter values are for analysis only" causality="parameter" variability="tunable">
+      <Real unit="s" min="0.001" max="0.2" start="0.025" />
+    </ScalarVariable>
+    <ScalarVariable name="reflex.t_ref" valueReference="260" description="stretch reflex of every muscle: time constant of the filter the length and force references follow (slow: the reflex resists perturbations, not voluntary motion, which the reference follows)" causality="parameter" variability="tunable">
+      <Real unit="s" min="0.01" max="1000.0" start="0.5" />
     </ScalarVariable>
   </ModelVariables>
   <ModelStructure>
