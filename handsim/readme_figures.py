@@ -63,7 +63,7 @@ def paper_figures(res: dict) -> dict:
 
 
 BENCH_KEYS = ("step_us_h1ms", "rtf_h1ms", "step_us_h3ms", "rtf_h3ms", "step_us_h3_8ms", "rtf_h3_8ms",
-              "residual_jacobians_us_h3ms", "linear_solve_us_h3ms", "rest_us_h3ms", "tip_force_overhead_pct",
+              "residual_jacobians_us_h3ms", "linear_solve_us_h3ms", "rest_us_h3ms", "tip_force_overhead_pct", "reflex_step_ratio",
               "fmu_step_ratio", "fmpy_rtf_solver_h3ms", "mujoco_step_us", "mujoco_rtf", "mujoco_extrinsic_step_us",
               "mujoco_extrinsic_rtf", "speedup_vs_mujoco", "reference_rtf_rtol_1e-6", "reference_rtf_rtol_1e-9",
               "scaling_us_per_muscle", "rtf_150_muscles", "cpu_model", "quick")
@@ -144,6 +144,8 @@ def performance_notes(b: dict) -> list[str]:
             f"- Cost grows by {_num(b.get('scaling_us_per_muscle'), '.2f')} us per added muscle element; 150 elements "
             f"run {_num(b.get('rtf_150_muscles'), '.0f')} times faster than real time.",
             f"- Fingertip forces with their exact Jacobian: {_num(b.get('tip_force_overhead_pct'), '+.1f')} % per step.",
+            f"- Stretch reflexes on (six more states per muscle, eliminated per muscle in the step): "
+            f"{_num(b.get('reflex_step_ratio'), '.2f')} times the plain step.",
             f"- Speed-up over MuJoCo MyoHand at its own step, same run: {_num(b.get('speedup_vs_mujoco'), '.1f')}.",
             f"- Machine: {b.get('cpu_model', 'unrecorded')}" + (" (`--quick` run)" if b.get("quick") else "") + "."]
 

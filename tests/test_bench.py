@@ -26,7 +26,7 @@ POSITIVE_KEYS = (
     "mujoco_rtf", "mujoco_extrinsic_step_us", "mujoco_extrinsic_rtf", "core_step_us_same_run",
     "speedup_vs_mujoco_extrinsic", "reference_rtf_rtol_1e-6", "reference_rtf_rtol_1e-9",
     "reference_s_per_s_rtol_1e-6", "reference_s_per_s_rtol_1e-9",
-    "scaling_us_per_muscle", "rtf_150_muscles", "load_wall_over_cpu",
+    "scaling_us_per_muscle", "rtf_150_muscles", "load_wall_over_cpu", "reflex_step_ratio",
 )
 FINITE_KEYS = ("tip_force_overhead_pct", "rest_us_h3ms", "scaling_intercept_us")
 

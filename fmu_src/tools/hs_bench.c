@@ -52,6 +52,8 @@ typedef struct {
     double h;
     double *x, *xd, *u0, *u1;
     double *xs, *xds;        /* stored states (or NULL) */
+    int reflex;              /* step the model with stretch reflexes (hs_reflex_step) */
+    double *xr, *xrd;        /* its extended state */
 } run_buffers;
 
 /* One run of the test from rest; returns the index of a failed step or -1, and the mean
@@ -61,6 +63,21 @@ static int run_test(const hs_model *m, hs_data *d, run_buffers *b, double *wall,
     double h = b->h;
     hs_passive_start(m, d, NULL, b->x);
     memset(b->xd, 0, sizeof(double) * nx);
+    if (b->reflex) {
+        /* the extended state: the reflex states start from the passive start */
+        memcpy(b->xr, b->x, sizeof(double) * nx);
+        if (hs_reflex_init(m, d, b->xr, b->xr)) return 0;
+        memset(b->xrd, 0, sizeof(double) * (size_t)hs_reflex_state_size(m));
+        double w0 = clock_s(CLOCK_MONOTONIC), c0 = clock_s(CLOCK_THREAD_CPUTIME_ID);
+        for (int k = 0; k < n; k++) {
+            double v0 = paper_u(k * h), v1 = paper_u((k + 1) * h);
+            for (int i = 0; i < nm; i++) { b->u0[i] = v0; b->u1[i] = v1; }
+            if (hs_reflex_step(m, d, b->xr, b->xrd, b->u0, b->u1, h)) return k;
+        }
+        *wall = (clock_s(CLOCK_MONOTONIC) - w0) / n;
+        *cpu = (clock_s(CLOCK_THREAD_CPUTIME_ID) - c0) / n;
+        return -1;
+    }
     if (b->xs) {
         memcpy(b->xs, b->x, sizeof(double) * nx);
         memcpy(b->xds, b->xd, sizeof(double) * nx);
@@ -152,16 +169,22 @@ static void *xmalloc(size_t n) {
 
 int main(int argc, char **argv) {
     if (argc < 3) {
-        fprintf(stderr, "usage: %s h repetitions [--duration T] [--tip-force F] [--trajectory PATH]\n", argv[0]);
+        fprintf(stderr, "usage: %s h repetitions [--duration T] [--tip-force F] [--reflex GL GV GF] "
+                "[--trajectory PATH]\n", argv[0]);
         return 2;
     }
     double h = atof(argv[1]), duration = 4.0, tip_force = 0.0;
-    int reps = atoi(argv[2]), with_tip = 0;
+    int reps = atoi(argv[2]), with_tip = 0, with_reflex = 0;
+    double reflex_gain[3] = {0.0, 0.0, 0.0};
     const char *traj_path = NULL;
     for (int i = 3; i < argc; i++) {
         if (!strcmp(argv[i], "--duration") && i + 1 < argc) duration = atof(argv[++i]);
         else if (!strcmp(argv[i], "--tip-force") && i + 1 < argc) { tip_force = atof(argv[++i]); with_tip = 1; }
         else if (!strcmp(argv[i], "--trajectory") && i + 1 < argc) traj_path = argv[++i];
+        else if (!strcmp(argv[i], "--reflex") && i + 3 < argc) {
+            for (int g = 0; g < 3; g++) reflex_gain[g] = atof(argv[++i]);
+            with_reflex = 1;
+        }
         else { fprintf(stderr, "%s: unknown or incomplete option %s\n", argv[0], argv[i]); return 2; }
     }
     if (!(h > 0.0) || reps < 1 || !(duration >= h)) {
@@ -174,7 +197,12 @@ int main(int argc, char **argv) {
     int nx = m->nx, nm = m->nmus, nq = m->nq, n = (int)(duration / h + 0.5);
     run_buffers b = {n, h, xmalloc(sizeof(double) * nx), xmalloc(sizeof(double) * nx),
                      xmalloc(sizeof(double) * nm), xmalloc(sizeof(double) * nm),
-                     xmalloc(sizeof(double) * nx * (size_t)(n + 1)), xmalloc(sizeof(double) * nx * (size_t)(n + 1))};
+                     xmalloc(sizeof(double) * nx * (size_t)(n + 1)), xmalloc(sizeof(double) * nx * (size_t)(n + 1)),
+                     0, xmalloc(sizeof(double) * (size_t)hs_reflex_state_size(m)),
+                     xmalloc(sizeof(double) * (size_t)hs_reflex_state_size(m))};
+    for (int g = 0; g < 3; g++)
+        if (hs_set_reflex(d, g, reflex_gain[g])) { printf("{\"error\": \"reflex gain %d out of range\"}\n", g); return 1; }
+    double *r_wall = xmalloc(sizeof(double) * reps), *r_cpu = xmalloc(sizeof(double) * reps);
     double *t_wall = xmalloc(sizeof(double) * reps), *t_cpu = xmalloc(sizeof(double) * reps);
     double *f_wall = xmalloc(sizeof(double) * reps), *f_cpu = xmalloc(sizeof(double) * reps);
     double *t_lin = xmalloc(sizeof(double) * reps), *t_lu = xmalloc(sizeof(double) * reps);
@@ -218,6 +246,13 @@ int main(int argc, char **argv) {
             if (tip_on) { f_wall[r] = w; f_cpu[r] = c; } else { t_wall[r] = w; t_cpu[r] = c; }
         }
         set_tip_forces(d, 0.0);
+        if (with_reflex) {
+            /* with the reflexes, right after the plain run (paired) */
+            b.reflex = 1;
+            failed = run_test(m, d, &b, &r_wall[r], &r_cpu[r]);
+            b.reflex = 0;
+            if (failed >= 0) { printf("{\"error\": \"reflex step %d failed at h=%g\"}\n", failed, h); return 1; }
+        }
         /* the residual with every Jacobian block, at the run's states */
         double t0 = clock_s(CLOCK_THREAD_CPUTIME_ID);
         for (int k = 0; k < n; k++) hs_linearize(m, d, xs + (size_t)k * nx, xds + (size_t)k * nx);
@@ -265,6 +300,12 @@ int main(int argc, char **argv) {
         printf(", \"tip_force_n\": %.17g", tip_force);
         print_array("tip_step_wall_us", f_wall, reps);
         print_array("tip_step_cpu_us", f_cpu, reps);
+    }
+    if (with_reflex) {
+        printf(", \"reflex_gains\": [%.17g, %.17g, %.17g], \"reflex_states\": %d", reflex_gain[0], reflex_gain[1],
+               reflex_gain[2], hs_reflex_state_size(m) - nx);
+        print_array("reflex_step_wall_us", r_wall, reps);
+        print_array("reflex_step_cpu_us", r_cpu, reps);
     }
     printf("}\n");
     return 0;

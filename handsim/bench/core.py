@@ -77,7 +77,8 @@ def bench_program(model: dict, muscle_limit: int | None = None) -> Path:
 
 
 def run_program(exe: Path, h: float, repetitions: int, duration: float | None = None,
-                tip_force: float | None = None, trajectory: Path | None = None) -> dict:
+                tip_force: float | None = None, trajectory: Path | None = None,
+                reflex: tuple[float, float, float] | None = None) -> dict:
     """One run of the benchmark program: its JSON (per-repetition arrays, us)."""
     cmd = [str(exe), repr(float(h)), str(int(repetitions))]
     if duration is not None:
@@ -86,6 +87,8 @@ def run_program(exe: Path, h: float, repetitions: int, duration: float | None = 
         cmd += ["--tip-force", repr(float(tip_force))]
     if trajectory is not None:
         cmd += ["--trajectory", str(trajectory)]
+    if reflex is not None:
+        cmd += ["--reflex", *(repr(float(g)) for g in reflex)]
     proc = subprocess.run(cmd, capture_output=True, text=True)
     name = exe.name.rsplit("-", 2)[0]
     try:
@@ -173,6 +176,21 @@ def tip_force_figures(raw: dict) -> dict:
             "overhead_pct": ratio["median"], "overhead_pct_spread": ratio}
 
 
+# stretch-reflex gains (length, velocity, force) of the reflex timing: a setting the paper's
+# test runs through at h = 3 ms (the cost does not depend on the values)
+REFLEX_GAINS = (1.0, 0.1, 0.3)
+
+
+def reflex_figures(raw: dict) -> dict:
+    """Step cost with stretch reflexes from a ``--reflex`` run, as the paired ratio to the
+    plain step of the same repetition."""
+    plain, rx = np.asarray(raw["step_cpu_us"]), np.asarray(raw["reflex_step_cpu_us"])
+    ratio = summary(rx / plain)
+    return {"h": raw["h"], "gains": raw["reflex_gains"], "extra_states": raw["reflex_states"],
+            "repetitions": raw["repetitions"], "step_us_plain": summary(plain), "step_us_reflex": summary(rx),
+            "ratio": ratio["median"], "ratio_spread": ratio}
+
+
 def key_of(h: float) -> str:
     """'h3ms', 'h3_8ms': the JSON key of a step size."""
     return f"h{h * 1e3:g}ms".replace(".", "_")
@@ -212,4 +230,6 @@ def run(model: dict, steps=(1e-3, 3e-3, 3.8e-3), repetitions: int = 21, tip_repe
     out["parts"] = part_table(model, out["steps"]["h3ms"] if "h3ms" in out["steps"] else next(iter(out["steps"].values())))
     progress("fingertip forces")
     out["tip_force"] = tip_force_figures(run_program(exe, 3e-3, tip_repetitions, tip_force=TIP_FORCE_N))
+    progress("stretch reflexes")
+    out["reflex"] = reflex_figures(run_program(exe, 3e-3, tip_repetitions, reflex=REFLEX_GAINS))
     return out

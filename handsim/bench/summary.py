@@ -36,6 +36,8 @@ def headline(r: dict) -> dict:
             out["step_over_residual_jacobians"] = core["parts"]["step_over_residual_jacobians"]
             out["dense_solve_us_h3ms"] = core["parts"]["dense_solve_us"]
         out["tip_force_overhead_pct"] = core["tip_force"]["overhead_pct"]
+        if core.get("reflex"):
+            out["reflex_step_ratio"] = core["reflex"]["ratio"]
         w = core["steps"]["h3ms"]
         out["load_wall_over_cpu"] = w["step_wall_us"]["median"] / w["step_us"]["median"]
     fmu = r.get("fmu")
@@ -141,6 +143,12 @@ def lines(r: dict) -> list[str]:
         L.append(f"  fingertip forces ({t['force_per_tip_n']:g} N on each of the {t['tips']} tips, h=3 ms): "
                  f"{t['overhead_pct']:+.2f}% per step (paired runs, quartiles {sp['p25']:+.2f}% .. {sp['p75']:+.2f}%; "
                  f"paper: +0.08%)")
+        rx = core.get("reflex")
+        if rx:
+            sp = rx["ratio_spread"]
+            L.append(f"  stretch reflexes (gains {', '.join(f'{g:g}' for g in rx['gains'])}; {rx['extra_states']} more "
+                     f"states, h=3 ms): {rx['step_us_reflex']['median']:.2f} us per step, {rx['ratio']:.3f}x the plain "
+                     f"step (paired runs, quartiles {sp['p25']:.3f} .. {sp['p75']:.3f})")
     fmu = r.get("fmu")
     if fmu:
         ls = fmu["long_doStep"]
