@@ -319,31 +319,12 @@ class Model:
         return fx, fxd, fu
 
     def reflex_step(self, X, Xdot, u0, u1, h: float):
-        X = _vector("X", X, self.nxr).copy()
-        Xd = _vector("Xdot", Xdot, self.nxr).copy()
-        u0, u1 = _vector("u0", u0, self.nmus), _vector("u1", u1, self.nmus)
-        if not (np.isfinite(h) and h > 0):
-            raise ValueError(f"h must be a positive finite step in seconds, got {h!r}")
-        self._check("hs_reflex_step", self._lib.hs_reflex_step(self._m, self._d, _ptr(X), _ptr(Xd), _ptr(u0),
-                                                               _ptr(u1), float(h)))
-        return X, Xd
+        """step on the extended state: returns the new (X, Xdot)."""
+        return self._one_step("hs_reflex_step", self.nxr, X, Xdot, u0, u1, h)
 
     def reflex_simulate_steps(self, X, Xdot, u_table, h: float, trajectory: bool = True):
         """simulate_steps on the extended state: returns (X, Xdot, states (nsteps, nxr) or None)."""
-        X = _vector("X", X, self.nxr).copy()
-        Xd = _vector("Xdot", Xdot, self.nxr).copy()
-        u = np.ascontiguousarray(u_table, dtype=np.float64)
-        if u.ndim != 2 or u.shape[1] != self.nmus or u.shape[0] < 2:
-            raise ValueError(f"u_table must have shape (nsteps+1, {self.nmus}), got {u.shape}")
-        if not np.all(np.isfinite(u)):
-            raise ValueError("u_table has a non-finite value")
-        if not (np.isfinite(h) and h > 0):
-            raise ValueError(f"h must be a positive finite step in seconds, got {h!r}")
-        n = u.shape[0] - 1
-        traj = np.empty((n, self.nxr)) if trajectory else None
-        rc = self._lib.hs_reflex_simulate(self._m, self._d, _ptr(X), _ptr(Xd), _ptr(u), n, float(h), _ptr(traj))
-        self._check("hs_reflex_simulate", rc)
-        return X, Xd, traj
+        return self._run_steps("hs_reflex_simulate", self.nxr, X, Xdot, u_table, h, trajectory)
 
     def reflex_excitation(self, X, u) -> np.ndarray:
         """The excitations the muscles receive: sat(u + the reflex signal arriving now)."""
@@ -411,12 +392,15 @@ class Model:
 
     def step(self, x, xdot, u0, u1, h: float):
         """One Rosenbrock step (eq 7): returns the new (x, xdot)."""
-        x = _vector("x", x, self.nx).copy()
-        xdot = _vector("xdot", xdot, self.nx).copy()
+        return self._one_step("hs_step", self.nx, x, xdot, u0, u1, h)
+
+    def _one_step(self, fn: str, n: int, x, xdot, u0, u1, h: float):
+        x = _vector("x", x, n).copy()
+        xdot = _vector("xdot", xdot, n).copy()
         u0, u1 = _vector("u0", u0, self.nmus), _vector("u1", u1, self.nmus)
         if not (np.isfinite(h) and h > 0):
             raise ValueError(f"h must be a positive finite step in seconds, got {h!r}")
-        self._check("hs_step", self._lib.hs_step(self._m, self._d, _ptr(x), _ptr(xdot), _ptr(u0), _ptr(u1), float(h)))
+        self._check(fn, getattr(self._lib, fn)(self._m, self._d, _ptr(x), _ptr(xdot), _ptr(u0), _ptr(u1), float(h)))
         return x, xdot
 
     def state_derivative(self, x, u) -> np.ndarray:
@@ -429,8 +413,11 @@ class Model:
     def simulate_steps(self, x, xdot, u_table, h: float, trajectory: bool = True):
         """Many steps in one call to the core: u_table (nsteps+1, nmus) holds u at each
         grid point. Returns (x, xdot, states (nsteps, nx) or None)."""
-        x = _vector("x", x, self.nx).copy()
-        xdot = _vector("xdot", xdot, self.nx).copy()
+        return self._run_steps("hs_simulate", self.nx, x, xdot, u_table, h, trajectory)
+
+    def _run_steps(self, fn: str, n_state: int, x, xdot, u_table, h: float, trajectory: bool):
+        x = _vector("x", x, n_state).copy()
+        xdot = _vector("xdot", xdot, n_state).copy()
         u = np.ascontiguousarray(u_table, dtype=np.float64)
         if u.ndim != 2 or u.shape[1] != self.nmus or u.shape[0] < 2:
             raise ValueError(f"u_table must have shape (nsteps+1, {self.nmus}), got {u.shape}")
@@ -439,9 +426,9 @@ class Model:
         if not (np.isfinite(h) and h > 0):
             raise ValueError(f"h must be a positive finite step in seconds, got {h!r}")
         n = u.shape[0] - 1
-        traj = np.empty((n, self.nx)) if trajectory else None
-        rc = self._lib.hs_simulate(self._m, self._d, _ptr(x), _ptr(xdot), _ptr(u), n, float(h), _ptr(traj))
-        self._check("hs_simulate", rc)
+        traj = np.empty((n, n_state)) if trajectory else None
+        rc = getattr(self._lib, fn)(self._m, self._d, _ptr(x), _ptr(xdot), _ptr(u), n, float(h), _ptr(traj))
+        self._check(fn, rc)
         return x, xdot, traj
 
     # --- batches: many points or runs in one call to the core ------------------------
