@@ -207,7 +207,9 @@ class MuscleGeometry:
 
     def __init__(self, model, data: dict | None = None):
         self.model = model
-        data = data if data is not None else load_paths(model.name, model.muscle_names)
+        # a variant (handsim.structures) has its base's muscles and bones: its base's paths
+        base = model.spec.get("structures", {}).get("base", model.name)
+        data = data if data is not None else load_paths(base, model.muscle_names)
         self.names = [m["name"] for m in data["muscles"]]
         self.paths = data["muscles"]
         self.bodies = [b["name"] for b in model.spec.get("bodies", [])]

@@ -160,7 +160,9 @@ class Presets:
     def __init__(self, model, table: dict | None = None):
         """The presets of `model`: `table` if given (a preset file), else computed."""
         self.model = model
-        self.model_arg = str(Path(model.path).resolve()) if model.path else model.name
+        # a variant's path is its base's file: the helper process loads it by its name
+        variant = "structures" in model.spec
+        self.model_arg = str(Path(model.path).resolve()) if model.path and not variant else model.name
         self.table: dict = table or {}
         self.postures = posture_names(model.spec) if table is None else _ordered({p for p, _ in table})
         self.status = "ready" if table else ("waiting" if self.postures else "unavailable")
