@@ -611,7 +611,7 @@ def test_catalog_finds_the_models_and_checks_their_fmus(tmp_path, hand_spec, han
         shutil.copy(read_model_file(n)[1], tmp_path / "data" / f"{n}.json")
     (tmp_path / "data" / "notes.json").write_text("[]")         # not a model: not listed
     cat = Catalog(tmp_path, data_dir=tmp_path / "data")
-    assert list(cat.entries) == ["hand24", "hand37"]
+    assert [n for n, e in cat.entries.items() if not e.structures] == ["hand24", "hand37"]
     assert cat.entries[name].available and cat.entries[name].label() == name
     e = cat.entries[fake]
     assert not e.available and e.label() == f"{fake} (FMU out of date)"
@@ -787,3 +787,106 @@ def test_fallback_solver_step_is_the_fmus_default(hand_fmu, hand_spec):
     md = fmpy.read_model_description(str(hand_fmu))
     start = {v.name: v.start for v in md.modelVariables}
     assert solver_step(start) == float(start["solver.h"]) == codegen.solver_step(hand_spec[0])
+
+
+def test_catalog_lists_every_variant_with_its_description_and_each_loads(tmp_path):
+    """Each base alone, each passive structure alone and all of them; every listed model
+    loads by its name with load_model (the same spec, so the same GUID and FMU name), and
+    its description is its structures' text from the data file."""
+    from handsim import structures
+    from handsim.viewer.models import Catalog, structure_sets
+
+    cat = Catalog(tmp_path)                                    # no FMUs: every model unavailable
+    expected = [structures.variant_name(b, parts) for b in SWITCH_MODELS for parts in structure_sets()]
+    assert list(cat.entries) == expected
+    assert "hand24+orl+ligaments+extensor" in expected and "hand37+extensor" in expected
+    data = structures.data()
+    texts = {"orl": [data["orl"]["description"]], "extensor": [data["extensor"]["description"]],
+             "ligaments": [data["volar_plates"]["description"], data["mcp_collaterals"]["description"]]}
+    for name, e in cat.entries.items():
+        model = handsim.load_model(name)
+        assert model.name == name and model.guid == e.guid
+        assert e.fmu_path.name == fmu_package.default_output(model.spec).name
+        assert e.short == "FMU missing" and f"run `{e.how}`" in e.problem
+        assert e.description and e.summary
+        if not e.structures:
+            assert "without passive structures" in e.description
+        # the FMU directory is not build/: the command names the file
+        assert e.how == f"python build_fmu.py --model {name} --output {e.fmu_path}"
+        if not e.structures:
+            continue
+        for s in e.structures:
+            for text in texts[s]:
+                assert text in e.description, f"{name}: the {s} description is not the data file's"
+        assert all(text not in e.description for s in texts if s not in e.structures for text in texts[s])
+    # a variant given as the start model is its own entry, with the FMU given for it
+    spec, path = read_model_file("hand24+orl")
+    cat = Catalog(tmp_path, start_spec_path=path, start_fmu=tmp_path / "mine.fmu", start_structures=("orl",))
+    assert cat.start_name == "hand24+orl" and cat.entries["hand24+orl"].fmu_path == tmp_path / "mine.fmu"
+    assert cat.entries["hand24"].fmu_path == tmp_path / "HandSim.fmu"
+
+
+def test_core_driver_steps_as_the_fmu_and_the_reflex_switches_on_and_off(hand_spec, hand_fmu):
+    """The core stepped directly gives the FMU's outputs bit for bit; switching the reflex on
+    mid-run hands over at the FMU's state without a jump and steps the extended state
+    (the preset gains when every gain is 0); parameters apply at the next step; off again,
+    the core steps the plain state; a reset with the reflex off goes back to the FMU."""
+    from handsim.viewer.core_runner import REFLEX_PRESET, CoreDriver
+    from handsim.viewer.fmu_runner import FmuDriver
+    from handsim.viewer.simulation import Simulation
+
+    spec, path = hand_spec
+    model = handsim.Model(spec, path)
+    u = np.zeros(model.nmus)
+    u[[i for i, n in enumerate(model.muscle_names) if n.startswith("FD")]] = 0.4
+
+    fmu = FmuDriver(hand_fmu, model, "make fmu")
+    try:
+        fmu.reset()
+        core = CoreDriver(handsim.Model(spec, path), fmu.tips, fmu.q_start, fmu.solver_h)
+        for _ in range(20):
+            for d in (fmu, core):
+                d.set_inputs(u)
+                d.do_step(0.01)
+        for a, b in zip(fmu.outputs(), core.outputs()):
+            np.testing.assert_array_equal(a, b)
+    finally:
+        fmu.close()
+
+    sim = Simulation(FmuDriver(hand_fmu, model, "make fmu"), core=handsim.Model(spec, path))
+    sim.set_speed(None)
+    sim.set_excitations(u)
+    sim.start()
+    try:
+        wait_for(lambda: sim.snapshot().t > 0.2, 20, "the FMU to step")
+        sim.play(False)
+        wait_for(lambda: not sim.snapshot().playing, 5, "the pause")
+        before = sim.snapshot()
+        assert before.stepper == "FMU" and not before.reflex
+        sim.set_reflex(True, {"gain_length": 0.0, "gain_velocity": 0.0, "gain_force": 0.0})
+        wait_for(lambda: sim.snapshot().reflex, 5, "the reflex to switch on")
+        snap, d = sim.snapshot(), sim.driver
+        assert isinstance(d, CoreDriver) and snap.stepper == "core"
+        assert snap.t == before.t
+        np.testing.assert_allclose(snap.q, before.q, rtol=0, atol=1e-12)        # bumpless
+        np.testing.assert_allclose(snap.force, before.force, rtol=1e-9)
+        assert d.model.reflex_active and snap.reflex_active and snap.nstate == len(d.state) == model.nxr
+        assert {k: d.model.reflex[k] for k in REFLEX_PRESET} == REFLEX_PRESET
+        X0 = d.state.copy()
+        sim.play(True)
+        wait_for(lambda: sim.snapshot().t > before.t + 0.2, 20, "the reflex model to step")
+        assert not np.array_equal(d.state[model.nx:], X0[model.nx:])           # the reflex's own states move
+        sim.set_reflex(True, {"gain_length": 2.0, "gain_velocity": 0.1, "delay": 0.03})
+        wait_for(lambda: d.model.reflex["gain_length"] == 2.0 and d.model.reflex["delay"] == 0.03, 5,
+                 "the new gains")
+        sim.set_reflex(False)
+        wait_for(lambda: not sim.snapshot().reflex, 5, "the reflex to switch off")
+        t_off = sim.snapshot().t
+        assert sim.driver is d and not d.model.reflex_active and len(d.state) == model.nx
+        wait_for(lambda: sim.snapshot().t > t_off + 0.1, 20, "the plain model to step on the core")
+        assert sim.snapshot().stepper == "core" and sim.snapshot().nstate == model.nx
+        sim.reset()
+        wait_for(lambda: sim.snapshot().stepper == "FMU", 5, "the reset to go back to the FMU")
+        assert sim.driver is sim.fmu
+    finally:
+        sim.stop()

@@ -8,10 +8,13 @@ Prints the URL and serves until Ctrl-C. Problems found before serving (a missing
 invalid FMU, an FMU of another model, a busy port, a bad model or preset file) end it
 with a one-line message that says what to do, and exit code 2.
 
-The Model dropdown switches to any model of handsim/data/ whose FMU is in the FMU
-directory (--fmu-dir, default build/: HandSim.fmu for hand24, HandSim<N>.fmu for N
-muscles) and matches its JSON; the others are listed as unavailable, with the command
-that builds their FMU. --fmu overrides the FMU of the start model only.
+The Model dropdown switches to any model of handsim/data/, or a variant of one with passive
+structures (each structure alone, all of them; Model variants lists them with their
+descriptions), whose FMU is in the FMU directory (--fmu-dir, default build/: HandSim.fmu for
+hand24, HandSim<N>.fmu for N muscles, HandSim_orl.fmu for hand24+orl, ...) and matches its
+model; the others are listed as unavailable, with the command that builds their FMU. --fmu
+overrides the FMU of the start model only. The Stretch reflex panel switches the core's
+stretch reflexes on and off live (stepped by the core directly: the FMU has no reflex inputs).
 
 Live mode (--live-excitation or --live-emg) follows a Lab Streaming Layer stream instead of
 the sliders (see handsim.viewer.live): the sliders show the stream's excitations, read-only,
@@ -69,8 +72,9 @@ def parse_args(argv=None):
     ap.add_argument("--host", default="127.0.0.1", help="address to serve on (default: 127.0.0.1)")
     ap.add_argument("--port", type=int, default=8080, help="port to serve on (default: 8080)")
     ap.add_argument("--model", default="hand24",
-                    help="the model to start with: a name (handsim/data/<name>.json) or a path; it must be the "
-                         "FMU's model (default: hand24)")
+                    help="the model to start with: a name (handsim/data/<name>.json), a variant with passive "
+                         "structures (hand24+orl, hand37+orl+ligaments+extensor: handsim.structures) or a path; "
+                         "it must be the FMU's model (default: hand24)")
     ap.add_argument("--fmu", type=Path, default=None,
                     help="the FMU of the start model (default: HandSim.fmu for hand24, HandSim<N>.fmu for a "
                          "model with N muscles, in the FMU directory)")
@@ -108,7 +112,7 @@ def prepare(args):
 
     from .app import Options
     from .fmu_runner import FmuOpenError, check_fmu_file
-    from .models import Catalog, fmu_name, how_to_build
+    from .models import Catalog, fmu_name, how_to_build, structures_of
 
     check_live(args)
     try:
@@ -117,7 +121,8 @@ def prepare(args):
         raise StartError(f"{exc}: pass --model") from None
     if args.fmu_dir is not None and not args.fmu_dir.is_dir():
         raise StartError(f"{args.fmu_dir} is not a directory: pass --fmu-dir (where the HandSim*.fmu files are)")
-    catalog = Catalog(args.fmu_dir, start_spec_path=model_path, start_fmu=args.fmu)
+    catalog = Catalog(args.fmu_dir, start_spec_path=model_path, start_fmu=args.fmu,
+                      start_structures=structures_of(spec))
     fmu_path = args.fmu if args.fmu is not None else catalog.fmu_dir / fmu_name(spec)
     how = how_to_build(spec, model_path, fmu_path)
     try:

@@ -75,7 +75,7 @@ class App:
         from .controls import Controls
         from .equilibria import Presets
         from .live import Live
-        from .models import Catalog
+        from .models import Catalog, structures_of
         from .readouts import StabilityThread
         from .scene import HandScene
         from .simulation import Simulation
@@ -83,7 +83,7 @@ class App:
         self.opts = opts
         self.model = model
         self.live = Live.from_options(opts, model.muscle_names)    # LiveError: bad live options
-        self.sim = Simulation(fmu)
+        self.sim = Simulation(fmu, core=handsim.Model(model.spec, model.path))
         if self.live is not None:
             self.sim.follow(self.live.excitations)
         self.server = viser.ViserServer(host=opts.host, port=opts.port, label="handsim", verbose=False)
@@ -92,7 +92,8 @@ class App:
             self.sim.fmu.close()
             raise OSError(f"port {opts.port} is in use: pass --port")
         self.catalog = catalog if catalog is not None else Catalog(
-            opts.fmu_dir, start_spec_path=model.path, start_fmu=Path(opts.fmu))
+            opts.fmu_dir, start_spec_path=model.path, start_fmu=Path(opts.fmu),
+            start_structures=structures_of(model.spec))
         self.presets = Presets(model, table=preset_table)
         self._presets = {model.name: self.presets}
         self.scene = HandScene(self.server, handsim.Model(model.spec, model.path), opts.mesh_cell)
@@ -104,7 +105,7 @@ class App:
         self.controls = Controls(self.server, model, self.sim, self.presets, Path(opts.fmu).name,
                                  models=None if self.live else self._choices(), on_model=self.request_switch,
                                  live=self.live, parts=self.parts)
-        self.controls.set_models(self._choices(), self._unavailable_note())
+        self._show_models()
         self.stability = StabilityThread(handsim.Model(model.spec, model.path), self.sim,
                                          on_readout=self._on_stability, on_plot=self.controls.panel.show_plot)
         self.frames = 0
@@ -134,12 +135,37 @@ class App:
         return out
 
     def _unavailable_note(self) -> str:
+        """Why the other models cannot be switched to; variants whose FMU is only missing
+        share one line (each has its build command in Model variants)."""
         bad = [e for name, e in self.catalog.entries.items() if name != self.model.name and not e.available]
-        return "  \n".join(f"*{e.name} is unavailable: {e.problem}*" for e in bad)
+        unbuilt = [e.name for e in bad if e.structures and e.short == "FMU missing"]
+        lines = [f"*{e.name} is unavailable: {e.problem}*" for e in bad if e.name not in unbuilt]
+        if unbuilt:
+            lines.append(f"*Variants without an FMU (build one with `python build_fmu.py --model NAME`): "
+                         f"{', '.join(unbuilt)}*")
+        return "  \n".join(lines)
+
+    def _listing(self) -> str:
+        """Every model of the catalog with what it is (Model variants)."""
+        rows = []
+        for name, e in self.catalog.entries.items():
+            state = "running" if name == self.model.name else ("available" if e.available else
+                                                               f"{e.short}: `{e.how}`")
+            rows.append(f"- **{name}** ({state}): {e.summary}")
+        return "\n".join(rows)
+
+    def _about(self) -> str:
+        from .models import describe
+
+        return f"*{describe(self.model.spec)}*"
+
+    def _show_models(self, select: bool = True):
+        self.controls.set_models(self._choices(), self._unavailable_note(), select=select, about=self._about(),
+                                 listing=self._listing())
 
     def _refresh_models(self):
         self.catalog.scan()
-        self.controls.set_models(self._choices(), self._unavailable_note(), select=self._switch_to is None)
+        self._show_models(select=self._switch_to is None)
 
     def request_switch(self, name: str):
         """Ask for a switch to model `name` (any thread; the frame loop does it)."""
@@ -177,7 +203,8 @@ class App:
         t0 = time.perf_counter()
         entry = self.catalog.get(name)                  # checked now: files may have changed
         if entry is None:
-            return refuse(f"no model file {name}.json in {shown_path(self.catalog.data_dir)}")
+            return refuse(f"no model {name} (a file {name.split('+')[0]}.json in {shown_path(self.catalog.data_dir)}, "
+                          "and its structures)")
         if not entry.available:
             return refuse(entry.problem)
         try:
@@ -190,7 +217,8 @@ class App:
         except FmuOpenError as exc:
             return refuse(str(exc).replace(str(entry.fmu_path), fmu_shown))
         try:
-            sim = Simulation(fmu, playing=False, note=f"{name} at rest at its start posture; press Play")
+            sim = Simulation(fmu, playing=False, note=f"{name} at rest at its start posture; press Play",
+                             core=handsim.Model(model.spec, model.path))
         except Exception as exc:  # noqa: BLE001 - the FMU refused to start: keep the old model
             fmu.close()
             return refuse(f"{fmu_shown} did not start ({_one_line(exc)}): rebuild it with `{entry.how}`")

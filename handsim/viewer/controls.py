@@ -60,6 +60,8 @@ class Controls:
         self.header = gui.add_markdown("")
         self.model_select = None
         self.model_note = None
+        self.model_about = None
+        self.model_list = None
         if models:
             labels = tuple(label for label, _ in models)
             self._labels = {label: name for label, name in models}
@@ -68,6 +70,7 @@ class Controls:
                                                  hint="switch the simulation to another model (and its FMU); "
                                                       "it starts paused at rest")
             self.model_note = gui.add_markdown("")
+            self.model_about = gui.add_markdown("")
             self.model_select.on_update(self._on_model_select)
 
         # --- simulation -------------------------------------------------------------
@@ -84,6 +87,9 @@ class Controls:
             self.live_text = gui.add_markdown("") if live is not None else None
         if live is not None:
             self.excite.visible = False        # the stream sets the excitations (button groups cannot be disabled)
+        if models:
+            with gui.add_folder("Model variants", expand_by_default=False):
+                self.model_list = gui.add_markdown("")
 
         self.run.on_click(self._on_run)
         self.excite.on_click(self._on_excite)
@@ -108,9 +114,10 @@ class Controls:
         self.panel = ModelPanel(gui, model, sim, presets, digit=None if old is None else old.digit_value(),
                                 live=self.live is not None, parts=self.parts)
 
-    def set_models(self, models, note: str = "", select: bool = True):
+    def set_models(self, models, note: str = "", select: bool = True, about: str = "", listing: str = ""):
         """New dropdown choices [(label, name)] and the note under the dropdown; select:
-        show the running model as chosen (not while a switch is pending)."""
+        show the running model as chosen (not while a switch is pending); about: what the
+        running model is; listing: every model with its description (Model variants)."""
         if self.model_select is None:
             return
         labels = tuple(label for label, _ in models)
@@ -122,6 +129,8 @@ class Controls:
             self.model_select.value = current
         if self.model_note.content != note:
             self.model_note.content = note
+        _set(self.model_about, about)
+        _set(self.model_list, listing)
 
     def model_message(self, text: str):
         """A message about the model switch, shown on the status line until the next one."""
@@ -233,6 +242,8 @@ class ModelPanel:
             gui.add_markdown("*A preset sets the excitations and the state to the equilibrium "
                              "(paper eq 8) of the posture, then pauses.*")
 
+        self._add_reflex(gui, folder)
+
         # --- excitations ------------------------------------------------------------
         index = {n: i for i, n in enumerate(model.muscle_names)}
         order = [None] * model.nmus
@@ -273,6 +284,64 @@ class ModelPanel:
             self._add_plots(gui, folder)
             self._add_recording(gui, folder)
         self._tip_state = (None, None) if self.tip is None else (self.tip.value, np.zeros(3))
+
+    # --- the stretch reflex -------------------------------------------------------------
+    def _add_reflex(self, gui, folder):
+        from handsim.limits import REFLEX_PARAMETERS
+
+        from .core_runner import REFLEX_PRESET
+
+        supported = getattr(self.sim, "reflex_supported", False)
+        preset = ", ".join(f"{k} {v:g}" for k, v in REFLEX_PRESET.items())
+        with folder("Stretch reflex"):
+            self.reflex_on = gui.add_checkbox("Stretch reflex", initial_value=False, disabled=not supported,
+                                              hint="per-muscle length, velocity and force feedback through the "
+                                                   "loop delay (the core's hs_reflex); switched on mid-run "
+                                                   "without a jump")
+            self.reflex_sliders = {}
+            for name, start, lo, hi, unit, what in REFLEX_PARAMETERS:
+                label = name if unit == "1" else f"{name} ({unit})"
+                step = 0.001 if hi - lo <= 1.0 else (0.01 if hi - lo <= 100.0 else 0.1)
+                h = gui.add_slider(label, min=lo, max=hi, step=step, initial_value=start, hint=what,
+                                   disabled=not supported)
+                h.on_update(self._reflex_handler)
+                self.reflex_sliders[name] = h
+            self.reflex_status = gui.add_markdown("Reflex: off")
+            gui.add_markdown(f"*Switched on with every gain 0, the reflex starts with {preset} (a preset: the "
+                             "sliders show it). Changes take effect at the next step. The reflex runs on the "
+                             "core directly (the FMU has no reflex inputs); the stability readout is the "
+                             "model's without the reflex.*" if supported else
+                             "*No stretch reflex here: this simulation has no core model.*")
+        self.reflex_on.on_update(self._reflex_handler)
+
+    def reflex_params(self) -> dict:
+        return {name: float(h.value) for name, h in self.reflex_sliders.items()}
+
+    def _reflex_handler(self, event):
+        if event.client is None or self.removed:     # set here (the preset) or by refresh()
+            return
+        from .core_runner import with_preset
+
+        on = bool(self.reflex_on.value)
+        params = self.reflex_params()
+        if on:
+            shown = with_preset(params)              # every gain 0: the sliders show the preset
+            for name, v in shown.items():
+                if self.reflex_sliders[name].value != v:
+                    self.reflex_sliders[name].value = v
+            params = shown
+        self.sim.set_reflex(on, params)
+
+    def _refresh_reflex(self, snap):
+        if snap.reflex:
+            text = _lines(f"Reflex: on, the core steps the extended state ({snap.nstate} states)",
+                          f"Reflex active: {'yes' if snap.reflex_active else 'no (every gain 0)'}",
+                          f"Reflex excitation change: {snap.reflex_added:.3f} (largest over the muscles, last step)")
+        elif snap.stepper == "core":
+            text = f"Reflex: off, the core steps the plain state ({snap.nstate} states) until the next reset"
+        else:
+            text = "Reflex: off, the FMU steps the plain state"
+        _set(self.reflex_status, text)
 
     # --- muscles, plots, recording ------------------------------------------------------
     def _add_muscles(self, gui, folder):
@@ -438,6 +507,7 @@ class ModelPanel:
             self.activations.content = "```\n" + "\n".join(rows) + "\n```"
         if self.parts is not None:
             self._refresh_parts(snap)
+        self._refresh_reflex(snap)
         p = self.presets
         if not p.postures:
             text = "Presets: this model has no named postures."

@@ -10,6 +10,12 @@ A failed doStep pauses the simulation with the FMU's message; the FMU has alread
 back to the last good communication point, so play retries from there and reset starts
 over. Before pausing, the step is retried once in pieces shorter than solver.h (smaller
 internal steps).
+
+Stretch reflexes (set_reflex) run on the core directly: the FMU has no reflex inputs, so
+switching the reflex on hands the running simulation over to a core_runner.CoreDriver at
+the FMU's current state (the same step, bit for bit, without the reflex), which goes on
+with the reflex on the extended state. Switched off, the core steps the plain state; the
+next reset, preset or paper test with the reflex off goes back to the FMU.
 """
 from __future__ import annotations
 
@@ -20,6 +26,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .core_runner import CoreDriver, with_preset
 from .fmu_runner import FmuDriver, FmuStepError
 
 COMM_STEP = 0.01        # s of simulated time per doStep
@@ -57,12 +64,23 @@ class Snapshot:
     seq: int = 0
     note: str = ""
     step_ms: float = 0.0           # wall time of one doStep (mean over the last 100)
+    stepper: str = "FMU"           # what steps: "FMU" or "core"
+    reflex: bool = False           # the reflex is on (the extended state is stepped)
+    reflex_active: bool = False    # the core's reflex has a nonzero gain
+    nstate: int = 0                # size of the state stepped
+    reflex_added: float = 0.0      # largest change of an excitation by the reflex, last step
 
 
 class Simulation:
-    def __init__(self, fmu: FmuDriver, playing: bool = True, note: str = ""):
-        """Steps `fmu` from rest at its start posture once started, playing or paused."""
+    def __init__(self, fmu: FmuDriver, playing: bool = True, note: str = "", core=None):
+        """Steps `fmu` from rest at its start posture once started, playing or paused.
+        `core`: a handsim.Model of the FMU's model, of this simulation's own, for the
+        stretch reflex (None: no reflex)."""
         self.fmu = fmu
+        self.driver = fmu                 # what steps: the FMU, or the core (a CoreDriver)
+        self.core_model = core
+        self._reflex = (False, {})        # asked for: (on, parameters)
+        self._reflex_applied = (False, {})
         self.nmus, self.nq = len(fmu.muscle_names), len(fmu.dof_names)
         self.ntips = len(fmu.tips)
         self._lock = threading.Lock()
@@ -99,6 +117,40 @@ class Simulation:
         if self._thread.is_alive():
             self._thread.join(timeout=5)
         self.fmu.close()
+
+    # --- the stretch reflex -------------------------------------------------------------
+    @property
+    def reflex_supported(self) -> bool:
+        return self.core_model is not None
+
+    def set_reflex(self, on: bool, params: dict | None = None):
+        """Stretch reflex on or off with `params` (names of limits.REFLEX_PARAMETERS; every
+        gain 0 switches on with core_runner.REFLEX_PRESET): from the next step on."""
+        if not self.reflex_supported:
+            return
+        with self._lock:
+            self._reflex = (bool(on), dict(params or {}))
+        self._wake.set()
+
+    def _apply_reflex(self):
+        """In the thread, between steps: hand over to the core if needed, set the reflex."""
+        with self._lock:
+            want = self._reflex
+            u = self._u.copy()
+        if want == self._reflex_applied:
+            return
+        on, params = want
+        if on and self.driver is self.fmu:
+            self.driver = CoreDriver.take_over(self.fmu, self.core_model, u)
+        if isinstance(self.driver, CoreDriver):
+            self.driver.set_reflex(on, with_preset(params) if on else params)
+        self._reflex_applied = want
+        self._publish(u)
+
+    def _restart_driver(self):
+        """Before a reset: back to the FMU unless the reflex is on."""
+        if self.driver is not self.fmu and not self._reflex_applied[0]:
+            self.driver = self.fmu
 
     def follow(self, source):
         """Live mode: take the excitations from source() (an array, one per muscle) before
@@ -190,15 +242,21 @@ class Simulation:
             rtf = (hist[-1][1] - hist[0][1]) / (hist[-1][0] - hist[0][0])
         walls = self._step_walls
         step_ms = 1000.0 * sum(walls) / len(walls) if walls else 0.0
-        paper = None if self._paper_t0 is None else self.fmu.time - self._paper_t0
-        return Snapshot(t=self.fmu.time, q=q, qd=qd, activation=a, force=f, u=u.copy(), tip=self._tip.copy(),
+        paper = None if self._paper_t0 is None else self.driver.time - self._paper_t0
+        d = self.driver
+        core = isinstance(d, CoreDriver)
+        reflex = core and d.reflex_on
+        return Snapshot(t=d.time, q=q, qd=qd, activation=a, force=f, u=u.copy(), tip=self._tip.copy(),
                         u_rev=self._u_rev,
                         playing=self._playing, rtf=rtf if self._playing else 0.0, steps=self._steps,
-                        error=self._error, paper_test=paper, seq=self._seq, note=self._note, step_ms=step_ms)
+                        error=self._error, paper_test=paper, seq=self._seq, note=self._note, step_ms=step_ms,
+                        stepper="core" if core else "FMU", reflex=reflex,
+                        reflex_active=core and d.model.reflex_active, nstate=len(d.state) if core else 0,
+                        reflex_added=d.added if reflex else 0.0)
 
     def _publish(self, u):
         try:
-            q, qd, a, f = self.fmu.outputs()
+            q, qd, a, f = self.driver.outputs()
         except FmuStepError as exc:             # keep showing the last good outputs
             old = self._snap
             q, qd, a, f = old.q, old.qd, old.activation, old.force
@@ -212,9 +270,10 @@ class Simulation:
             actions, self._pending = self._pending, []
             u, tip = self._u.copy(), self._tip.copy()
         for act in actions:
+            self._restart_driver()
             try:
                 if act[0] == "reset":
-                    self.fmu.reset(q0=act[1], u=u, tip=tip)
+                    self.driver.reset(q0=act[1], u=u, tip=tip)
                     with self._lock:
                         self._error, self._note, self._paper_t0 = None, "", None
                 elif act[0] == "paper":
@@ -222,7 +281,7 @@ class Simulation:
                         self._u[:] = 0.0
                         self._u_rev += 1
                         u = self._u.copy()
-                    self.fmu.reset(u=u, tip=tip)
+                    self.driver.reset(u=u, tip=tip)
                     with self._lock:
                         self._paper_t0 = 0.0
                         self._error = None
@@ -235,7 +294,7 @@ class Simulation:
                         self._u_rev += 1
                         self._paper_t0 = None
                         u = self._u.copy()
-                    exact = self.fmu.start_at(x, u, tip=tip)
+                    exact = self.driver.start_at(x, u, tip=tip)
                     with self._lock:
                         self._playing = False
                         self._error = None
@@ -261,7 +320,7 @@ class Simulation:
                     self._u[:] = live
                     self._u_rev += 1
             elif self._paper_t0 is not None:
-                tp = self.fmu.time - self._paper_t0
+                tp = self.driver.time - self._paper_t0
                 if tp > PAPER_TEST[2]:
                     self._paper_t0 = None
                     self._note = "paper test finished"
@@ -277,14 +336,14 @@ class Simulation:
     def _step(self, u, tip):
         t0 = time.perf_counter()
         try:
-            self.fmu.set_inputs(u, tip)
-            self.fmu.do_step(COMM_STEP)
+            self.driver.set_inputs(u, tip)
+            self.driver.do_step(COMM_STEP)
         except FmuStepError as first:
             # the FMU is back at the last good point: try once with internal steps < solver.h
-            n = max(4, int(np.ceil(4 * COMM_STEP / self.fmu.solver_h)))
+            n = max(4, int(np.ceil(4 * COMM_STEP / self.driver.solver_h)))
             try:
                 for _ in range(n):
-                    self.fmu.do_step(COMM_STEP / n)
+                    self.driver.do_step(COMM_STEP / n)
             except FmuStepError:
                 with self._lock:
                     self._error = f"{first} (also with {n} smaller steps)"
@@ -316,6 +375,7 @@ class Simulation:
             if self._pending:
                 self._do_actions()
                 anchor_wall = None
+            self._apply_reflex()
             u, tip, speed, playing = self._inputs()
             if speed != last_speed:                 # a new pace starts from here
                 anchor_wall, last_speed = None, speed
@@ -328,7 +388,7 @@ class Simulation:
                 continue
             now = time.perf_counter()
             if speed is not None and anchor_wall is not None:
-                delay = anchor_wall + (self.fmu.time - anchor_sim) / speed - now
+                delay = anchor_wall + (self.driver.time - anchor_sim) / speed - now
                 if delay > 0:                       # ahead of the clock: wait (or act on a wake-up)
                     self._wake.wait(min(delay, 0.05))
                     self._wake.clear()
@@ -336,12 +396,12 @@ class Simulation:
                 if delay < -MAX_LAG:                # fell behind: drop the backlog
                     anchor_wall = None
             if anchor_wall is None:
-                anchor_wall, anchor_sim = now, self.fmu.time
+                anchor_wall, anchor_sim = now, self.driver.time
             ok = self._step(u, tip)
             if ok:
                 now = time.perf_counter()
                 with self._lock:
-                    self._history.append((now, self.fmu.time))
+                    self._history.append((now, self.driver.time))
                     while len(self._history) > 2 and now - self._history[0][0] > 1.0:
                         self._history.popleft()
             self._publish(u)
