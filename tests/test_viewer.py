@@ -37,6 +37,7 @@ CHROMIUM_ARGS = ["--no-sandbox", "--disable-gpu", "--use-gl=swiftshader", "--ena
                  "--disable-sync", "--disable-dev-shm-usage"]
 NUMBER = r"(-?\d+(?:\.\d+)?(?:e[+-]?\d+)?)"
 SWITCH_MODELS = ("hand24", "hand37")      # the models in the viewer's FMU directory
+STRUCTURE = "orl"                         # with the model under test: the variant in that directory
 
 pytestmark = pytest.mark.slow
 
@@ -79,7 +80,8 @@ def _fmu_guid(path: Path) -> str | None:
 def fmu_dir(hand_spec, hand_fmu, tmp_path_factory) -> Path:
     """A directory with the FMUs of hand24 and hand37 under the viewer's names (HandSim.fmu,
     HandSim37.fmu): the session's FMU for the model under test; for the other, build/'s
-    if it matches its JSON, else one built here."""
+    if it matches its JSON, else one built here; and the FMU of the model under test with
+    STRUCTURE (built here)."""
     from handsim import codegen
     from handsim.viewer.models import fmu_name
 
@@ -94,6 +96,8 @@ def fmu_dir(hand_spec, hand_fmu, tmp_path_factory) -> Path:
             shutil.copy(built, target)
         else:
             fmu_package.build_fmu(path, target)
+    variant, _ = read_model_file(f"{hand_spec[0]['name']}+{STRUCTURE}")
+    fmu_package.package_fmu(variant, out / fmu_name(variant))
     return out
 
 
@@ -461,6 +465,67 @@ def test_model_switch_rebuilds_the_sliders_and_steps_the_other_fmu(page, viewer,
     wait_for(lambda: f"{other} is unavailable" not in page_text(page), 10, f"{other} to be available again")
     click_in_group(page, "Run", "Play")
     wait_for(lambda: "Status: running" in page_text(page), 5, "the simulation to run again")
+
+
+def test_model_variants_are_listed_and_a_variant_runs_with_the_stretch_reflex(page, viewer_model):
+    """Model variants lists every base's variants with their descriptions from the data file;
+    the variant whose FMU is in the viewer's directory runs once chosen; the stretch reflex
+    switches on mid-run (the core steps the extended state, with the preset gains), acts, and
+    switches off again (the core steps the plain state until the reset hands back to the FMU)."""
+    from handsim import structures
+    from handsim.viewer.models import first_sentence, fmu_name, structure_sets
+
+    variant = f"{viewer_model.name}+{STRUCTURE}"
+    listed = [structures.variant_name(b, parts) for b in SWITCH_MODELS for parts in structure_sets()]
+    about = first_sentence(structures.data()[STRUCTURE]["description"])
+    page.get_by_text("Model variants", exact=True).click()           # the folder opens
+
+    def shows_list():
+        text = page_text(page)
+        return all(re.search(rf"^{re.escape(v)} \(", text, re.M) for v in listed) and about in text
+
+    wait_for(shows_list, 10, "every variant with its description under Model variants")
+    assert re.search(rf"^{re.escape(variant)} \(available\): \[{STRUCTURE}\] {re.escape(about)}",
+                     page_text(page), re.M)
+    page.get_by_text("Model variants", exact=True).click()
+
+    choose(page, "Model", variant)
+    wait_for(lambda: dropdown_value(page, "Model") == variant and f"{variant} at rest" in page_text(page), 30,
+             f"the switch to {variant}")
+    text = page_text(page)
+    spec, _ = read_model_file(variant)
+    assert f"{variant}: {viewer_model.nq} DoF, {viewer_model.nmus} muscles, stepped by {fmu_name(spec)}" in text
+    assert f"with {STRUCTURE}: [{STRUCTURE}] {about}" in text            # the running model's description
+    assert "Reflex: off, the FMU steps the plain state" in text
+    before = readout(page, "pm3_flexion", text)
+    set_slider(page, "FDPM", 1.0)
+    click_in_group(page, "Run", "Play")
+    wait_for(lambda: readout(page, "pm3_flexion") > before + 5.0, 30, f"FDPM to flex the PIP in {variant}")
+
+    _checkbox(page, "Reflex on").click()
+    on = f"Reflex: on, the core steps the extended state ({viewer_model.nxr} states)"
+    wait_for(lambda: on in page_text(page), 10, "the reflex to switch on")
+    text = page_text(page)
+    assert "Reflex active: yes" in text
+    assert slider_value(page, "gain_length") == pytest.approx(1.0)         # the preset, shown
+    assert slider_value(page, "gain_velocity (s)") == pytest.approx(0.1)
+    t_on = readout(page, "Simulated time", text)
+    set_slider(page, "FDPM", 0.0)                   # the finger extends: the flexors stretch, the reflex acts
+    wait_for(lambda: (readout(page, "Reflex excitation change") or 0.0) > 1e-3, 30, "the reflex to act")
+    assert readout(page, "Simulated time") > t_on
+
+    _checkbox(page, "Reflex on").click()
+    off = f"Reflex: off, the core steps the plain state ({viewer_model.nx} states)"
+    wait_for(lambda: off in page_text(page), 10, "the reflex to switch off")
+    t_off = readout(page, "Simulated time")
+    wait_for(lambda: readout(page, "Simulated time") > t_off + 0.2, 20, "the plain model to step on")
+    click_in_group(page, "Run", "Reset")
+    wait_for(lambda: "Reflex: off, the FMU steps the plain state" in page_text(page), 10, "the FMU after the reset")
+
+    choose(page, "Model", viewer_model.name)           # back, done (not only chosen) before the test ends
+    wait_for(lambda: f"{viewer_model.name} at rest at its start posture" in page_text(page), 30,
+             f"the switch back to {viewer_model.name}")
+    assert sorted(excitation_sliders(page)) == sorted(viewer_model.muscle_names)
 
 
 class ExcitationSource:

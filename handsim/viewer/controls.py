@@ -294,7 +294,7 @@ class ModelPanel:
         supported = getattr(self.sim, "reflex_supported", False)
         preset = ", ".join(f"{k} {v:g}" for k, v in REFLEX_PRESET.items())
         with folder("Stretch reflex"):
-            self.reflex_on = gui.add_checkbox("Stretch reflex", initial_value=False, disabled=not supported,
+            self.reflex_on = gui.add_checkbox("Reflex on", initial_value=False, disabled=not supported,
                                               hint="per-muscle length, velocity and force feedback through the "
                                                    "loop delay (the core's hs_reflex); switched on mid-run "
                                                    "without a jump")

@@ -187,6 +187,11 @@ class FmuDriver:
         return bool(np.allclose(q, x[:nq], rtol=0, atol=1e-12) and np.allclose(a, x[2 * nq + nm:], rtol=0, atol=1e-12))
 
     def close(self):
+        """Free the instance; again is a no-op (a stop interrupted mid-switch may close an
+        FMU twice, and freeing an instance twice would crash the process)."""
+        if getattr(self, "_closed", False):
+            return
+        self._closed = True
         try:
             if self._initialized:
                 self._slave.terminate()

@@ -68,7 +68,7 @@ def summarize(spec: dict) -> str:
     parts = structures_of(spec)
     if not parts:
         return describe(spec)
-    return "; ".join(f"[{k}] {first_sentence(spec['structures'][k]['description'])}" for k in parts)
+    return " ".join(f"[{k}] {first_sentence(spec['structures'][k]['description'])}" for k in parts)
 
 
 def shown_path(path: Path) -> str:
