@@ -227,9 +227,13 @@ def slider_labels(pg) -> list[str]:
 
 
 def excitation_sliders(pg) -> list[str]:
-    """The labels of the excitation sliders (every slider but the fingertip force's and the
-    replay's time)."""
-    return [x for x in slider_labels(pg) if not re.fullmatch(r"F[xyz] \(N\)|Replay time \(s\)", x)]
+    """The labels of the excitation sliders (every slider but the fingertip force's, the
+    replay's time and the stretch reflex's parameters)."""
+    from handsim.limits import REFLEX_NAMES
+
+    reflex = "|".join(REFLEX_NAMES)
+    return [x for x in slider_labels(pg)
+            if not re.fullmatch(rf"F[xyz] \(N\)|Replay time \(s\)|(?:{reflex})(?: \(s\))?", x)]
 
 
 # --- tests --------------------------------------------------------------------------------
