@@ -140,11 +140,17 @@ class Simulation:
         if want == self._reflex_applied:
             return
         on, params = want
+        self._reflex_applied = want
         if on and self.driver is self.fmu:
-            self.driver = CoreDriver.take_over(self.fmu, self.core_model, u)
+            try:
+                self.driver = CoreDriver.take_over(self.fmu, self.core_model, u)
+            except (FmuStepError, ValueError, RuntimeError) as exc:    # CoreError is a RuntimeError
+                with self._lock:
+                    self._error, self._playing = f"stretch reflex: the core cannot take over here ({exc})", False
+                self._publish(u)
+                return
         if isinstance(self.driver, CoreDriver):
             self.driver.set_reflex(on, with_preset(params) if on else params)
-        self._reflex_applied = want
         self._publish(u)
 
     def _restart_driver(self):
