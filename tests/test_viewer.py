@@ -37,6 +37,7 @@ CHROMIUM_ARGS = ["--no-sandbox", "--disable-gpu", "--use-gl=swiftshader", "--ena
                  "--disable-sync", "--disable-dev-shm-usage"]
 NUMBER = r"(-?\d+(?:\.\d+)?(?:e[+-]?\d+)?)"
 SWITCH_MODELS = ("hand24", "hand37")      # the models in the viewer's FMU directory
+STRUCTURE = "orl"                         # with the model under test: the variant in that directory
 
 pytestmark = pytest.mark.slow
 
@@ -79,7 +80,8 @@ def _fmu_guid(path: Path) -> str | None:
 def fmu_dir(hand_spec, hand_fmu, tmp_path_factory) -> Path:
     """A directory with the FMUs of hand24 and hand37 under the viewer's names (HandSim.fmu,
     HandSim37.fmu): the session's FMU for the model under test; for the other, build/'s
-    if it matches its JSON, else one built here."""
+    if it matches its JSON, else one built here; and the FMU of the model under test with
+    STRUCTURE (built here)."""
     from handsim import codegen
     from handsim.viewer.models import fmu_name
 
@@ -94,6 +96,8 @@ def fmu_dir(hand_spec, hand_fmu, tmp_path_factory) -> Path:
             shutil.copy(built, target)
         else:
             fmu_package.build_fmu(path, target)
+    variant, _ = read_model_file(f"{hand_spec[0]['name']}+{STRUCTURE}")
+    fmu_package.package_fmu(variant, out / fmu_name(variant))
     return out
 
 
@@ -223,9 +227,13 @@ def slider_labels(pg) -> list[str]:
 
 
 def excitation_sliders(pg) -> list[str]:
-    """The labels of the excitation sliders (every slider but the fingertip force's and the
-    replay's time)."""
-    return [x for x in slider_labels(pg) if not re.fullmatch(r"F[xyz] \(N\)|Replay time \(s\)", x)]
+    """The labels of the excitation sliders (every slider but the fingertip force's, the
+    replay's time and the stretch reflex's parameters)."""
+    from handsim.limits import REFLEX_NAMES
+
+    reflex = "|".join(REFLEX_NAMES)
+    return [x for x in slider_labels(pg)
+            if not re.fullmatch(rf"F[xyz] \(N\)|Replay time \(s\)|(?:{reflex})(?: \(s\))?", x)]
 
 
 # --- tests --------------------------------------------------------------------------------
@@ -463,6 +471,67 @@ def test_model_switch_rebuilds_the_sliders_and_steps_the_other_fmu(page, viewer,
     wait_for(lambda: "Status: running" in page_text(page), 5, "the simulation to run again")
 
 
+def test_model_variants_are_listed_and_a_variant_runs_with_the_stretch_reflex(page, viewer_model):
+    """Model variants lists every base's variants with their descriptions from the data file;
+    the variant whose FMU is in the viewer's directory runs once chosen; the stretch reflex
+    switches on mid-run (the core steps the extended state, with the preset gains), acts, and
+    switches off again (the core steps the plain state until the reset hands back to the FMU)."""
+    from handsim import structures
+    from handsim.viewer.models import first_sentence, fmu_name, structure_sets
+
+    variant = f"{viewer_model.name}+{STRUCTURE}"
+    listed = [structures.variant_name(b, parts) for b in SWITCH_MODELS for parts in structure_sets()]
+    about = first_sentence(structures.data()[STRUCTURE]["description"])
+    page.get_by_text("Model variants", exact=True).click()           # the folder opens
+
+    def shows_list():
+        text = page_text(page)
+        return all(re.search(rf"^{re.escape(v)} \(", text, re.M) for v in listed) and about in text
+
+    wait_for(shows_list, 10, "every variant with its description under Model variants")
+    assert re.search(rf"^{re.escape(variant)} \(available\): \[{STRUCTURE}\] {re.escape(about)}",
+                     page_text(page), re.M)
+    page.get_by_text("Model variants", exact=True).click()
+
+    choose(page, "Model", variant)
+    wait_for(lambda: dropdown_value(page, "Model") == variant and f"{variant} at rest" in page_text(page), 30,
+             f"the switch to {variant}")
+    text = page_text(page)
+    spec, _ = read_model_file(variant)
+    assert f"{variant}: {viewer_model.nq} DoF, {viewer_model.nmus} muscles, stepped by {fmu_name(spec)}" in text
+    assert f"with {STRUCTURE}: [{STRUCTURE}] {about}" in text            # the running model's description
+    assert "Reflex: off, the FMU steps the plain state" in text
+    before = readout(page, "pm3_flexion", text)
+    set_slider(page, "FDPM", 1.0)
+    click_in_group(page, "Run", "Play")
+    wait_for(lambda: readout(page, "pm3_flexion") > before + 5.0, 30, f"FDPM to flex the PIP in {variant}")
+
+    _checkbox(page, "Reflex on").click()
+    on = f"Reflex: on, the core steps the extended state ({viewer_model.nxr} states)"
+    wait_for(lambda: on in page_text(page), 10, "the reflex to switch on")
+    text = page_text(page)
+    assert "Reflex active: yes" in text
+    assert slider_value(page, "gain_length") == pytest.approx(1.0)         # the preset, shown
+    assert slider_value(page, "gain_velocity (s)") == pytest.approx(0.1)
+    t_on = readout(page, "Simulated time", text)
+    set_slider(page, "FDPM", 0.0)                   # the finger extends: the flexors stretch, the reflex acts
+    wait_for(lambda: (readout(page, "Reflex excitation change") or 0.0) > 1e-3, 30, "the reflex to act")
+    assert readout(page, "Simulated time") > t_on
+
+    _checkbox(page, "Reflex on").click()
+    off = f"Reflex: off, the core steps the plain state ({viewer_model.nx} states)"
+    wait_for(lambda: off in page_text(page), 10, "the reflex to switch off")
+    t_off = readout(page, "Simulated time")
+    wait_for(lambda: readout(page, "Simulated time") > t_off + 0.2, 20, "the plain model to step on")
+    click_in_group(page, "Run", "Reset")
+    wait_for(lambda: "Reflex: off, the FMU steps the plain state" in page_text(page), 10, "the FMU after the reset")
+
+    choose(page, "Model", viewer_model.name)           # back, done (not only chosen) before the test ends
+    wait_for(lambda: f"{viewer_model.name} at rest at its start posture" in page_text(page), 30,
+             f"the switch back to {viewer_model.name}")
+    assert sorted(excitation_sliders(page)) == sorted(viewer_model.muscle_names)
+
+
 class ExcitationSource:
     """An LSL outlet of excitations (double precision, labelled by muscle), pushed at 100 Hz
     from a thread until stop()."""
@@ -611,7 +680,7 @@ def test_catalog_finds_the_models_and_checks_their_fmus(tmp_path, hand_spec, han
         shutil.copy(read_model_file(n)[1], tmp_path / "data" / f"{n}.json")
     (tmp_path / "data" / "notes.json").write_text("[]")         # not a model: not listed
     cat = Catalog(tmp_path, data_dir=tmp_path / "data")
-    assert list(cat.entries) == ["hand24", "hand37"]
+    assert [n for n, e in cat.entries.items() if not e.structures] == ["hand24", "hand37"]
     assert cat.entries[name].available and cat.entries[name].label() == name
     e = cat.entries[fake]
     assert not e.available and e.label() == f"{fake} (FMU out of date)"
@@ -787,3 +856,106 @@ def test_fallback_solver_step_is_the_fmus_default(hand_fmu, hand_spec):
     md = fmpy.read_model_description(str(hand_fmu))
     start = {v.name: v.start for v in md.modelVariables}
     assert solver_step(start) == float(start["solver.h"]) == codegen.solver_step(hand_spec[0])
+
+
+def test_catalog_lists_every_variant_with_its_description_and_each_loads(tmp_path):
+    """Each base alone, each passive structure alone and all of them; every listed model
+    loads by its name with load_model (the same spec, so the same GUID and FMU name), and
+    its description is its structures' text from the data file."""
+    from handsim import structures
+    from handsim.viewer.models import Catalog, structure_sets
+
+    cat = Catalog(tmp_path)                                    # no FMUs: every model unavailable
+    expected = [structures.variant_name(b, parts) for b in SWITCH_MODELS for parts in structure_sets()]
+    assert list(cat.entries) == expected
+    assert "hand24+orl+ligaments+extensor" in expected and "hand37+extensor" in expected
+    data = structures.data()
+    texts = {"orl": [data["orl"]["description"]], "extensor": [data["extensor"]["description"]],
+             "ligaments": [data["volar_plates"]["description"], data["mcp_collaterals"]["description"]]}
+    for name, e in cat.entries.items():
+        model = handsim.load_model(name)
+        assert model.name == name and model.guid == e.guid
+        assert e.fmu_path.name == fmu_package.default_output(model.spec).name
+        assert e.short == "FMU missing" and f"run `{e.how}`" in e.problem
+        assert e.description and e.summary
+        if not e.structures:
+            assert "without passive structures" in e.description
+        # the FMU directory is not build/: the command names the file
+        assert e.how == f"python build_fmu.py --model {name} --output {e.fmu_path}"
+        if not e.structures:
+            continue
+        for s in e.structures:
+            for text in texts[s]:
+                assert text in e.description, f"{name}: the {s} description is not the data file's"
+        assert all(text not in e.description for s in texts if s not in e.structures for text in texts[s])
+    # a variant given as the start model is its own entry, with the FMU given for it
+    spec, path = read_model_file("hand24+orl")
+    cat = Catalog(tmp_path, start_spec_path=path, start_fmu=tmp_path / "mine.fmu", start_structures=("orl",))
+    assert cat.start_name == "hand24+orl" and cat.entries["hand24+orl"].fmu_path == tmp_path / "mine.fmu"
+    assert cat.entries["hand24"].fmu_path == tmp_path / "HandSim.fmu"
+
+
+def test_core_driver_steps_as_the_fmu_and_the_reflex_switches_on_and_off(hand_spec, hand_fmu):
+    """The core stepped directly gives the FMU's outputs bit for bit; switching the reflex on
+    mid-run hands over at the FMU's state without a jump and steps the extended state
+    (the preset gains when every gain is 0); parameters apply at the next step; off again,
+    the core steps the plain state; a reset with the reflex off goes back to the FMU."""
+    from handsim.viewer.core_runner import REFLEX_PRESET, CoreDriver
+    from handsim.viewer.fmu_runner import FmuDriver
+    from handsim.viewer.simulation import Simulation
+
+    spec, path = hand_spec
+    model = handsim.Model(spec, path)
+    u = np.zeros(model.nmus)
+    u[[i for i, n in enumerate(model.muscle_names) if n.startswith("FD")]] = 0.4
+
+    fmu = FmuDriver(hand_fmu, model, "make fmu")
+    try:
+        fmu.reset()
+        core = CoreDriver(handsim.Model(spec, path), fmu.tips, fmu.q_start, fmu.solver_h)
+        for _ in range(20):
+            for d in (fmu, core):
+                d.set_inputs(u)
+                d.do_step(0.01)
+        for a, b in zip(fmu.outputs(), core.outputs()):
+            np.testing.assert_array_equal(a, b)
+    finally:
+        fmu.close()
+
+    sim = Simulation(FmuDriver(hand_fmu, model, "make fmu"), core=handsim.Model(spec, path))
+    sim.set_speed(None)
+    sim.set_excitations(u)
+    sim.start()
+    try:
+        wait_for(lambda: sim.snapshot().t > 0.2, 20, "the FMU to step")
+        sim.play(False)
+        wait_for(lambda: not sim.snapshot().playing, 5, "the pause")
+        before = sim.snapshot()
+        assert before.stepper == "FMU" and not before.reflex
+        sim.set_reflex(True, {"gain_length": 0.0, "gain_velocity": 0.0, "gain_force": 0.0})
+        wait_for(lambda: sim.snapshot().reflex, 5, "the reflex to switch on")
+        snap, d = sim.snapshot(), sim.driver
+        assert isinstance(d, CoreDriver) and snap.stepper == "core"
+        assert snap.t == before.t
+        np.testing.assert_allclose(snap.q, before.q, rtol=0, atol=1e-12)        # bumpless
+        np.testing.assert_allclose(snap.force, before.force, rtol=1e-9)
+        assert d.model.reflex_active and snap.reflex_active and snap.nstate == len(d.state) == model.nxr
+        assert {k: d.model.reflex[k] for k in REFLEX_PRESET} == REFLEX_PRESET
+        X0 = d.state.copy()
+        sim.play(True)
+        wait_for(lambda: sim.snapshot().t > before.t + 0.2, 20, "the reflex model to step")
+        assert not np.array_equal(d.state[model.nx:], X0[model.nx:])           # the reflex's own states move
+        sim.set_reflex(True, {"gain_length": 2.0, "gain_velocity": 0.1, "delay": 0.03})
+        wait_for(lambda: d.model.reflex["gain_length"] == 2.0 and d.model.reflex["delay"] == 0.03, 5,
+                 "the new gains")
+        sim.set_reflex(False)
+        wait_for(lambda: not sim.snapshot().reflex, 5, "the reflex to switch off")
+        t_off = sim.snapshot().t
+        assert sim.driver is d and not d.model.reflex_active and len(d.state) == model.nx
+        wait_for(lambda: sim.snapshot().t > t_off + 0.1, 20, "the plain model to step on the core")
+        assert sim.snapshot().stepper == "core" and sim.snapshot().nstate == model.nx
+        sim.reset()
+        wait_for(lambda: sim.snapshot().stepper == "FMU", 5, "the reset to go back to the FMU")
+        assert sim.driver is sim.fmu
+    finally:
+        sim.stop()
