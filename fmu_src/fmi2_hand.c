@@ -74,6 +74,7 @@ typedef struct {
     hs_fmu_vars v;
     int force_valid, tips_valid;   /* the cached outputs below are of the current state */
     double force[HS_FMU_NMUS];
+    double ueff[HS_FMU_NMUS];   /* the effective excitations (computed when read) */
     double tip_pos[HS_NTIP * 3], tip_vel[HS_NTIP * 3], tip_quat[HS_NTIP * 4];
     double clamp_warned[HS_FMU_NMUS]; /* the out-of-range excitation last warned about (NaN: none) */
     double x_good[HS_FMU_NXR], xdot_good[HS_FMU_NXR];
@@ -192,7 +193,7 @@ static int past_initialization(int mode) { return mode >= ST_STEP_COMPLETE; }
 /* ---- variables ----------------------------------------------------------------- */
 
 typedef enum { V_NONE, V_SOLVER_H, V_GRAVITY, V_SUBDIVIDE, V_START_EQ, V_Q0, V_A0, V_EXC, V_TIP, V_Q, V_QD, V_ACT, V_FORCE,
-               V_TIP_POS, V_TIP_VEL, V_TIP_QUAT, V_STRENGTH_ALL, V_STRENGTH, V_REFLEX } vkind;
+               V_TIP_POS, V_TIP_VEL, V_TIP_QUAT, V_UEFF, V_STRENGTH_ALL, V_STRENGTH, V_REFLEX } vkind;
 
 static vkind lookup(fmi2ValueReference vr, int *k) {
     static const struct { unsigned start; vkind kind; } blocks[] = {
@@ -202,7 +203,7 @@ static vkind lookup(fmi2ValueReference vr, int *k) {
         {HS_FMU_VR_EXCITATION, V_EXC}, {HS_FMU_VR_TIP_FORCE, V_TIP}, {HS_FMU_VR_Q, V_Q},
         {HS_FMU_VR_QD, V_QD}, {HS_FMU_VR_ACTIVATION, V_ACT}, {HS_FMU_VR_FORCE, V_FORCE},
         {HS_FMU_VR_TIP_POS, V_TIP_POS}, {HS_FMU_VR_TIP_VEL, V_TIP_VEL}, {HS_FMU_VR_TIP_QUAT, V_TIP_QUAT},
-        {HS_FMU_VR_STRENGTH_ALL, V_STRENGTH_ALL}, {HS_FMU_VR_STRENGTH, V_STRENGTH}, {HS_FMU_VR_REFLEX, V_REFLEX},
+        {HS_FMU_VR_STRENGTH_ALL, V_STRENGTH_ALL}, {HS_FMU_VR_STRENGTH, V_STRENGTH}, {HS_FMU_VR_REFLEX, V_REFLEX}, {HS_FMU_VR_UEFF, V_UEFF},
         {HS_FMU_VR_END, V_NONE}};
     if (vr >= HS_FMU_VR_END) return V_NONE;
     for (int b = (int)(sizeof blocks / sizeof blocks[0]) - 2; b >= 0; b--)
@@ -212,7 +213,7 @@ static vkind lookup(fmi2ValueReference vr, int *k) {
 
 static int is_boolean(vkind kind) { return kind == V_GRAVITY || kind == V_SUBDIVIDE || kind == V_START_EQ; }
 static int is_real(vkind kind) { return kind != V_NONE && !is_boolean(kind); }
-static int is_output(vkind kind) { return kind >= V_Q && kind <= V_TIP_QUAT; }
+static int is_output(vkind kind) { return kind >= V_Q && kind <= V_UEFF; }
 static int is_parameter(vkind kind) { return kind == V_SOLVER_H || is_boolean(kind) || kind == V_Q0 || kind == V_A0; }
 
 static const char *var_name(vkind kind, int k, char *buf, size_t n) {
@@ -237,6 +238,7 @@ static const char *var_name(vkind kind, int k, char *buf, size_t n) {
     case V_STRENGTH_ALL: snprintf(buf, n, "strength"); break;
     case V_STRENGTH: snprintf(buf, n, "strength.%s", hs_fmu_muscle_names[k]); break;
     case V_REFLEX: snprintf(buf, n, "reflex.%s", hs_reflex_names[k]); break;
+    case V_UEFF: snprintf(buf, n, "excitation_effective.%s", hs_fmu_muscle_names[k]); break;
     default: snprintf(buf, n, "?"); break;
     }
     return buf;
@@ -324,6 +326,18 @@ static fmi2Status ensure_tips(hs_fmu *f, const char *fn) {
     int rc = hs_tip_kinematics(f->m, &f->d, f->v.x, f->v.x + HS_FMU_NQ, f->tip_pos, f->tip_vel, f->tip_quat);
     if (rc) return refuse(f, "%s: fingertips unavailable at this state: %s (code %d)", fn, hs_error_string(rc), rc);
     f->tips_valid = 1;
+    return fmi2OK;
+}
+
+/* The excitations the muscles receive now: the commands, or with the reflex on sat(u + z). */
+static fmi2Status ensure_ueff(hs_fmu *f, const char *fn) {
+    if (!hs_reflex_active(&f->d)) {
+        memcpy(f->ueff, f->v.u, sizeof f->ueff);
+        return fmi2OK;
+    }
+    int rc = hs_reflex_excitation(f->m, &f->d, f->v.x, f->v.u, f->ueff);
+    if (rc) return refuse(f, "%s: the effective excitations are unavailable at this state: %s (code %d)", fn,
+                          hs_error_string(rc), rc);
     return fmi2OK;
 }
 
@@ -536,6 +550,10 @@ fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
         case V_STRENGTH_ALL: value[i] = v->strength_all; break;
         case V_STRENGTH: value[i] = v->strength[k]; break;
         case V_REFLEX: value[i] = v->reflex[k]; break;
+        case V_UEFF:
+            if (ensure_ueff(f, "fmi2GetReal") != fmi2OK) return fmi2Error;
+            value[i] = f->ueff[k];
+            break;
         case V_TIP_POS: case V_TIP_VEL: case V_TIP_QUAT:
             if (ensure_tips(f, "fmi2GetReal") != fmi2OK) return fmi2Error;
             value[i] = kind == V_TIP_POS ? f->tip_pos[k] : kind == V_TIP_VEL ? f->tip_vel[k] : f->tip_quat[k];

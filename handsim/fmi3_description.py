@@ -175,14 +175,16 @@ def model_description(spec: dict) -> str:
     vr_of = {v.name: v.vr for v in vs}
     ms = ET.SubElement(root, "ModelStructure")
     outputs = [v for v in vs if v.causality == "output"]
+    # outputs are functions of the state: no direct dependency on any input, except the effective
+    # excitations on the excitation array (direct feedthrough; FMI 3 depends on the whole array)
+    direct = {v.vr: str(vr_of["excitation"]) for v in outputs if v.group == "ueff"}
     for v in outputs:
-        # outputs are functions of the state: no direct dependency on any input
-        ET.SubElement(ms, "Output", {"valueReference": str(v.vr), "dependencies": ""})
+        ET.SubElement(ms, "Output", {"valueReference": str(v.vr), "dependencies": direct.get(v.vr, "")})
     for v in outputs:
         scalar = pkg.Variable(name=v.name, vr=v.vr, type="Real", causality=v.causality, variability=v.variability,
                               description="", group=v.group, index=v.index)
-        ET.SubElement(ms, "InitialUnknown", {
-            "valueReference": str(v.vr), "dependencies": pkg._initial_dependencies(spec, scalar, vr_of)})
+        deps = direct[v.vr] if v.vr in direct else pkg._initial_dependencies(spec, scalar, vr_of)
+        ET.SubElement(ms, "InitialUnknown", {"valueReference": str(v.vr), "dependencies": deps})
     ET.indent(root, space="  ")
     return '<?xml version="1.0" encoding="UTF-8"?>\n' + ET.tostring(root, encoding="unicode") + "\n"
 

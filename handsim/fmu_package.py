@@ -242,6 +242,12 @@ def variables(spec: dict) -> list[Variable]:
             unit=unit, min=lo, max=hi, group="reflex", index=k,
             description=f"stretch reflex of every muscle: {text}" +
                         ("; all gains 0 (the default): no reflex, the plain model" if name.startswith("gain") else ""))
+    for i, name in enumerate(muscles):
+        add(name=f"excitation_effective.{name}", type="Real", causality="output", variability="continuous",
+            initial="calculated", unit="1", group="ueff", index=i,
+            description=f"the excitation {name} receives: excitation.{name} plus its stretch reflex's signal "
+                        "arriving now, saturated smoothly outside [0, 1] (reflex.*); excitation.{name} itself "
+                        "with the reflex off".replace("{name}", name))
     return out
 
 
@@ -267,6 +273,8 @@ def _initial_dependencies(spec: dict, v: Variable, index_of: dict[str, int]) -> 
         return " ".join(str(index_of[n]) for n in sorted(names, key=index_of.get))
     if v.group == "activation":
         return str(index_of[f"a0.{muscles[v.index]}"])
+    if v.group == "ueff":      # its own excitation (nothing of the reflex in transit at the start)
+        return str(index_of[f"excitation.{muscles[v.index]}"])
     return ""   # velocities start at zero
 
 
@@ -391,8 +399,10 @@ def model_description(spec: dict) -> str:
     for v in vs:
         if v.causality != "output":
             continue
-        # outputs are functions of the state: no direct dependency on any input
-        ET.SubElement(outputs, "Unknown", {"index": str(index_of[v.name]), "dependencies": ""})
+        # outputs are functions of the state: no direct dependency on any input, except the
+        # effective excitation on its own excitation (direct feedthrough)
+        direct = str(index_of[f"excitation.{v.name.split('.', 1)[1]}"]) if v.group == "ueff" else ""
+        ET.SubElement(outputs, "Unknown", {"index": str(index_of[v.name]), "dependencies": direct})
         ET.SubElement(initial, "Unknown", {"index": str(index_of[v.name]),
                                            "dependencies": _initial_dependencies(spec, v, index_of)})
     ET.indent(root, space="  ")
@@ -489,7 +499,7 @@ def config_header(spec: dict, starts: dict[str, int] | None = None) -> str:
         "/* value references: one block per variable group */",
     ]
     for group in (("time",) if "time" in starts else ()) + ("solver_h", "gravity", "subdivide", "start_eq", "q0", "a0", "excitation", "tip_force", "q", "qd",
-                  "activation", "force", "tip_pos", "tip_vel", "tip_quat", "strength_all", "strength", "reflex", "end"):
+                  "activation", "force", "tip_pos", "tip_vel", "tip_quat", "strength_all", "strength", "reflex", "ueff", "end"):
         lines.append(f"#define HS_FMU_VR_{group.upper()} {starts[group]}")
     lines += ["", "static const char *const hs_fmu_dof_names[HS_FMU_NQ] = {"]
     lines += [f"    {c_string(d['name'])}," for d in spec["dofs"]]

@@ -120,7 +120,11 @@ def test_model_structure(hand_fmu, hand_spec):
     md = fmpy.read_model_description(str(hand_fmu))
     outputs = [v for v in md.modelVariables if v.causality == "output"]
     assert [u.variable for u in md.outputs] == outputs
-    assert all(u.dependencies == [] for u in md.outputs)       # states only, no direct feedthrough
+    # states only, no direct feedthrough, except each effective excitation on its own excitation
+    for u in md.outputs:
+        name = u.variable.name
+        want = [f"excitation.{name.split('.', 1)[1]}"] if name.startswith("excitation_effective.") else []
+        assert [d.name for d in u.dependencies] == want, name
     init = {u.variable.name: [d.name for d in u.dependencies] for u in md.initialUnknowns}
     assert set(init) == {v.name for v in outputs}
     dofs = [d["name"] for d in spec["dofs"]]
@@ -133,6 +137,7 @@ def test_model_structure(hand_fmu, hand_spec):
     for mu in spec["muscles"]:
         assert init[f"force.{mu['name']}"] == start
         assert init[f"activation.{mu['name']}"] == [f"a0.{mu['name']}"]
+        assert init[f"excitation_effective.{mu['name']}"] == [f"excitation.{mu['name']}"]
     for t in ("thumb", "index", "middle", "ring", "little"):
         assert init[f"fingertip.{t}.x"] == start and init[f"fingertip_orientation.{t}.w"] == start
         assert init[f"fingertip_velocity.{t}.x"] == []

@@ -90,6 +90,11 @@ def test_the_fmus_reflex_is_the_cores_and_switches_live(slave_factory, hand_mode
             t += h
         got = np.array(s.get(qn))
         assert np.abs(got - X[:m.nq]).max() < 1e-12, phase
+        # what the muscles receive: the core's sat(u + z) with the reflex on, the command off
+        ueff = np.array(s.get([f"excitation_effective.{n}" for n in m.muscle_names]))
+        want = core.reflex_excitation(X, u) if core.reflex_active else u
+        assert np.abs(ueff - want).max() < 1e-12, phase
+        assert (np.abs(ueff - u).max() > 1e-4) == core.reflex_active, phase
         assert np.array(s.get(reflex_names()))[:3].tolist() == [core.reflex[k] for k in limits.REFLEX_NAMES[:3]]
         if phase == "on":      # the reflex did something: without it the hand is elsewhere
             assert np.degrees(np.abs(xp[:m.nq] - X[:m.nq]).max()) > 0.5

@@ -834,6 +834,78 @@
     <ScalarVariable name="reflex.t_ref" valueReference="260" description="stretch reflex of every muscle: time constant of the filter the length and force references follow (slow: the reflex resists perturbations, not voluntary motion, which the reference follows)" causality="parameter" variability="tunable">
       <Real unit="s" min="0.01" max="1000.0" start="0.5" />
     </ScalarVariable>
+    <ScalarVariable name="excitation_effective.ECRL" valueReference="261" description="the excitation ECRL receives: excitation.ECRL plus its stretch reflex's signal arriving now, saturated smoothly outside [0, 1] (reflex.*); excitation.ECRL itself with the reflex off" causality="output" variability="continuous" initial="calculated">
+      <Real unit="1" />
+    </ScalarVariable>
+    <ScalarVariable name="excitation_effective.ECRB" valueReference="262" description="the excitation ECRB receives: excitation.ECRB plus its stretch reflex's signal arriving now, saturated smoothly outside [0, 1] (reflex.*); excitation.ECRB itself with the reflex off" causality="output" variability="continuous" initial="calculated">
+      <Real unit="1" />
+    </ScalarVariable>
+    <ScalarVariable name="excitation_effective.ECU" valueReference="263" description="the excitation ECU receives: excitation.ECU plus its stretch reflex's signal arriving now, saturated smoothly outside [0, 1] (reflex.*); excitation.ECU itself with the reflex off" causality="output" variability="continuous" initial="calculated">
+      <Real unit="1" />
+    </ScalarVariable>
+    <ScalarVariable name="excitation_effective.FCR" valueReference="264" description="the excitation FCR receives: excitation.FCR plus its stretch reflex's signal arriving now, saturated smoothly outside [0, 1] (reflex.*); excitation.FCR itself with the reflex off" causality="output" variability="continuous" initial="calculated">
+      <Real unit="1" />
+    </ScalarVariable>
+    <ScalarVariable name="excitation_effective.FCU" valueReference="265" description="the excitation FCU receives: excitation.FCU plus its stretch reflex's signal arriving now, saturated smoothly outside [0, 1] (reflex.*); excitation.FCU itself with the reflex off" causality="output" variability="continuous" initial="calculated">
+      <Real unit="1" />
+    </ScalarVariable>
+    <ScalarVariable name="excitation_effective.PL" valueReference="266" description="the excitation PL receives: excitation.PL plus its stretch reflex's signal arriving now, saturated smoothly outside [0, 1] (reflex.*); excitation.PL itself with the reflex off" causality="output" variability="continuous" initial="calculated">
+      <Real unit="1" />
+    </ScalarVariable>
+    <ScalarVariable name="excitation_effective.FDSL" valueReference="267" description="the excitation FDSL receives: excitation.FDSL plus its stretch reflex's signal arriving now, saturated smoothly outside [0, 1] (reflex.*); excitation.FDSL itself with the reflex off" causality="output" variability="continuous" initial="calculated">
+      <Real unit="1" />
+    </ScalarVariable>
+    <ScalarVariable name="excitation_effective.FDSR" valueReference="268" description="the excitation FDSR receives: excitation.FDSR plus its stretch reflex's signal arriving now, saturated smoothly outside [0, 1] (reflex.*); excitation.FDSR itself with the reflex off" causality="output" variability="continuous" initial="calculated">
+      <Real unit="1" />
+    </ScalarVariable>
+    <ScalarVariable name="excitation_effective.FDSM" valueReference="269" description="the excitation FDSM receives: excitation.FDSM plus its stretch reflex's signal arriving now, saturated smoothly outside [0, 1] (reflex.*); excitation.FDSM itself with the reflex off" causality="output" variability="continuous" initial="calculated">
+      <Real unit="1" />
+    </ScalarVariable>
+    <ScalarVariable name="excitation_effective.FDSI" valueReference="270" description="the excitation FDSI receives: excitation.FDSI plus its stretch reflex's signal arriving now, saturated smoothly outside [0, 1] (reflex.*); excitation.FDSI itself with the reflex off" causality="output" variability="continuous" initial="calculated">
+      <Real unit="1" />
+    </ScalarVariable>
+    <ScalarVariable name="excitation_effective.FDPL" valueReference="271" description="the excitation FDPL receives: excitation.FDPL plus its stretch reflex's signal arriving now, saturated smoothly outside [0, 1] (reflex.*); excitation.FDPL itself with the reflex off" causality="output" variability="continuous" initial="calculated">
+      <Real unit="1" />
+    </ScalarVariable>
+    <ScalarVariable name="excitation_effective.FDPR" valueReference="272" description="the excitation FDPR receives: excitation.FDPR plus its stretch reflex's signal arriving now, saturated smoothly outside [0, 1] (reflex.*); excitation.FDPR itself with the reflex off" causality="output" variability="continuous" initial="calculated">
+      <Real unit="1" />
+    </ScalarVariable>
+    <ScalarVariable name="excitation_effective.FDPM" valueReference="273" description="the excitation FDPM receives: excitation.FDPM plus its stretch reflex's signal arriving now, saturated smoothly outside [0, 1] (reflex.*); excitation.FDPM itself with the reflex off" causality="output" variability="continuous" initial="calculated">
+      <Real unit="1" />
+    </ScalarVariable>
+    <ScalarVariable name="excitation_effective.FDPI" valueReference="274" description="the excitation FDPI receives: excitation.FDPI plus its stretch reflex's signal arriving now, saturated smoothly outside [0, 1] (reflex.*); excitation.FDPI itself with the reflex off" causality="output" variability="continuous" initial="calculated">
+      <Real unit="1" />
+    </ScalarVariable>
+    <ScalarVariable name="excitation_effective.EDCL" valueReference="275" description="the excitation EDCL receives: excitation.EDCL plus its stretch reflex's signal arriving now, saturated smoothly outside [0, 1] (reflex.*); excitation.EDCL itself with the reflex off" causality="output" variability="continuous" initial="calculated">
+      <Real unit="1" />
+    </ScalarVariable>
+    <ScalarVariable name="excitation_effective.EDCR" valueReference="276" description="the excitation EDCR receives: excitation.EDCR plus its stretch reflex's signal arriving now, saturated smoothly outside [0, 1] (reflex.*); excitation.EDCR itself with the reflex off" causality="output" variability="continuous" initial="calculated">
+      <Real unit="1" />
+    </ScalarVariable>
+    <ScalarVariable name="excitation_effective.EDCM" valueReference="277" description="the excitation EDCM receives: excitation.EDCM plus its stretch reflex's signal arriving now, saturated smoothly outside [0, 1] (reflex.*); excitation.EDCM itself with the reflex off" causality="output" variability="continuous" initial="calculated">
+      <Real unit="1" />
+    </ScalarVariable>
+    <ScalarVariable name="excitation_effective.EDCI" valueReference="278" description="the excitation EDCI receives: excitation.EDCI plus its stretch reflex's signal arriving now, saturated smoothly outside [0, 1] (reflex.*); excitation.EDCI itself with the reflex off" causality="output" variability="continuous" initial="calculated">
+      <Real unit="1" />
+    </ScalarVariable>
+    <ScalarVariable name="excitation_effective.EDM" valueReference="279" description="the excitation EDM receives: excitation.EDM plus its stretch reflex's signal arriving now, saturated smoothly outside [0, 1] (reflex.*); excitation.EDM itself with the reflex off" causality="output" variability="continuous" initial="calculated">
+      <Real unit="1" />
+    </ScalarVariable>
+    <ScalarVariable name="excitation_effective.EIP" valueReference="280" description="the excitation EIP receives: excitation.EIP plus its stretch reflex's signal arriving now, saturated smoothly outside [0, 1] (reflex.*); excitation.EIP itself with the reflex off" causality="output" variability="continuous" initial="calculated">
+      <Real unit="1" />
+    </ScalarVariable>
+    <ScalarVariable name="excitation_effective.EPL" valueReference="281" description="the excitation EPL receives: excitation.EPL plus its stretch reflex's signal arriving now, saturated smoothly outside [0, 1] (reflex.*); excitation.EPL itself with the reflex off" causality="output" variability="continuous" initial="calculated">
+      <Real unit="1" />
+    </ScalarVariable>
+    <ScalarVariable name="excitation_effective.EPB" valueReference="282" description="the excitation EPB receives: excitation.EPB plus its stretch reflex's signal arriving now, saturated smoothly outside [0, 1] (reflex.*); excitation.EPB itself with the reflex off" causality="output" variability="continuous" initial="calculated">
+      <Real unit="1" />
+    </ScalarVariable>
+    <ScalarVariable name="excitation_effective.FPL" valueReference="283" description="the excitation FPL receives: excitation.FPL plus its stretch reflex's signal arriving now, saturated smoothly outside [0, 1] (reflex.*); excitation.FPL itself with the reflex off" causality="output" variability="continuous" initial="calculated">
+      <Real unit="1" />
+    </ScalarVariable>
+    <ScalarVariable name="excitation_effective.APL" valueReference="284" description="the excitation APL receives: excitation.APL plus its stretch reflex's signal arriving now, saturated smoothly outside [0, 1] (reflex.*); excitation.APL itself with the reflex off" causality="output" variability="continuous" initial="calculated">
+      <Real unit="1" />
+    </ScalarVariable>
   </ModelVariables>
   <ModelStructure>
     <Outputs>
@@ -979,6 +1051,30 @@
       <Unknown index="229" dependencies="" />
       <Unknown index="230" dependencies="" />
       <Unknown index="231" dependencies="" />
+      <Unknown index="262" dependencies="51" />
+      <Unknown index="263" dependencies="52" />
+      <Unknown index="264" dependencies="53" />
+      <Unknown index="265" dependencies="54" />
+      <Unknown index="266" dependencies="55" />
+      <Unknown index="267" dependencies="56" />
+      <Unknown index="268" dependencies="57" />
+      <Unknown index="269" dependencies="58" />
+      <Unknown index="270" dependencies="59" />
+      <Unknown index="271" dependencies="60" />
+      <Unknown index="272" dependencies="61" />
+      <Unknown index="273" dependencies="62" />
+      <Unknown index="274" dependencies="63" />
+      <Unknown index="275" dependencies="64" />
+      <Unknown index="276" dependencies="65" />
+      <Unknown index="277" dependencies="66" />
+      <Unknown index="278" dependencies="67" />
+      <Unknown index="279" dependencies="68" />
+      <Unknown index="280" dependencies="69" />
+      <Unknown index="281" dependencies="70" />
+      <Unknown index="282" dependencies="71" />
+      <Unknown index="283" dependencies="72" />
+      <Unknown index="284" dependencies="73" />
+      <Unknown index="285" dependencies="74" />
     </Outputs>
     <InitialUnknowns>
       <Unknown index="90" dependencies="2 4 5 6 7 8 9 10 11 12 13 14 15 16 17 18 19 20 21 22 23 24 25 26 27 28 29 30 31 32 33 34 35 36 37 38 39 40 41 42 43 44 45 46 47 48 49 50 75 76 77 78 79 80 81 82 83 84 85 86 87 88 89" />
@@ -1123,6 +1219,30 @@
       <Unknown index="229" dependencies="2 4 5 6 7 8 9 10 11 12 13 14 15 16 17 18 19 20 21 22 23 24 25 26 27 28 29 30 31 32 33 34 35 36 37 38 39 40 41 42 43 44 45 46 47 48 49 50 75 76 77 78 79 80 81 82 83 84 85 86 87 88 89" />
       <Unknown index="230" dependencies="2 4 5 6 7 8 9 10 11 12 13 14 15 16 17 18 19 20 21 22 23 24 25 26 27 28 29 30 31 32 33 34 35 36 37 38 39 40 41 42 43 44 45 46 47 48 49 50 75 76 77 78 79 80 81 82 83 84 85 86 87 88 89" />
       <Unknown index="231" dependencies="2 4 5 6 7 8 9 10 11 12 13 14 15 16 17 18 19 20 21 22 23 24 25 26 27 28 29 30 31 32 33 34 35 36 37 38 39 40 41 42 43 44 45 46 47 48 49 50 75 76 77 78 79 80 81 82 83 84 85 86 87 88 89" />
+      <Unknown index="262" dependencies="51" />
+      <Unknown index="263" dependencies="52" />
+      <Unknown index="264" dependencies="53" />
+      <Unknown index="265" dependencies="54" />
+      <Unknown index="266" dependencies="55" />
+      <Unknown index="267" dependencies="56" />
+      <Unknown index="268" dependencies="57" />
+      <Unknown index="269" dependencies="58" />
+      <Unknown index="270" dependencies="59" />
+      <Unknown index="271" dependencies="60" />
+      <Unknown index="272" dependencies="61" />
+      <Unknown index="273" dependencies="62" />
+      <Unknown index="274" dependencies="63" />
+      <Unknown index="275" dependencies="64" />
+      <Unknown index="276" dependencies="65" />
+      <Unknown index="277" dependencies="66" />
+      <Unknown index="278" dependencies="67" />
+      <Unknown index="279" dependencies="68" />
+      <Unknown index="280" dependencies="69" />
+      <Unknown index="281" dependencies="70" />
+      <Unknown index="282" dependencies="71" />
+      <Unknown index="283" dependencies="72" />
+      <Unknown index="284" dependencies="73" />
+      <Unknown index="285" dependencies="74" />
     </InitialUnknowns>
   </ModelStructure>
 </fmiModelDescription>
