@@ -474,8 +474,8 @@ def test_model_switch_rebuilds_the_sliders_and_steps_the_other_fmu(page, viewer,
 def test_model_variants_are_listed_and_a_variant_runs_with_the_stretch_reflex(page, viewer_model):
     """Model variants lists every base's variants with their descriptions from the data file;
     the variant whose FMU is in the viewer's directory runs once chosen; the stretch reflex
-    switches on mid-run (the core steps the extended state, with the preset gains), acts, and
-    switches off again (the core steps the plain state until the reset hands back to the FMU)."""
+    switches on mid-run (the FMU's reflex.*, with the preset gains), acts (it changes the
+    excitations the muscles receive), and switches off again."""
     from handsim import structures
     from handsim.viewer.models import first_sentence, fmu_name, structure_sets
 
@@ -500,14 +500,14 @@ def test_model_variants_are_listed_and_a_variant_runs_with_the_stretch_reflex(pa
     spec, _ = read_model_file(variant)
     assert f"{variant}: {viewer_model.nq} DoF, {viewer_model.nmus} muscles, stepped by {fmu_name(spec)}" in text
     assert f"with {STRUCTURE}: [{STRUCTURE}] {about}" in text            # the running model's description
-    assert "Reflex: off, the FMU steps the plain state" in text
+    assert "Reflex: off, the plain model" in text
     before = readout(page, "pm3_flexion", text)
     set_slider(page, "FDPM", 1.0)
     click_in_group(page, "Run", "Play")
     wait_for(lambda: readout(page, "pm3_flexion") > before + 5.0, 30, f"FDPM to flex the PIP in {variant}")
 
     _checkbox(page, "Reflex on").click()
-    on = f"Reflex: on, the core steps the extended state ({viewer_model.nxr} states)"
+    on = "Reflex: on, gain_length 1, gain_velocity 0.1"
     wait_for(lambda: on in page_text(page), 10, "the reflex to switch on")
     text = page_text(page)
     assert "Reflex active: yes" in text
@@ -519,12 +519,13 @@ def test_model_variants_are_listed_and_a_variant_runs_with_the_stretch_reflex(pa
     assert readout(page, "Simulated time") > t_on
 
     _checkbox(page, "Reflex on").click()
-    off = f"Reflex: off, the core steps the plain state ({viewer_model.nx} states)"
+    off = "Reflex: off, the plain model"
     wait_for(lambda: off in page_text(page), 10, "the reflex to switch off")
     t_off = readout(page, "Simulated time")
     wait_for(lambda: readout(page, "Simulated time") > t_off + 0.2, 20, "the plain model to step on")
     click_in_group(page, "Run", "Reset")
-    wait_for(lambda: "Reflex: off, the FMU steps the plain state" in page_text(page), 10, "the FMU after the reset")
+    wait_for(lambda: readout(page, "Simulated time") < t_off, 10, "the reset")
+    assert "Reflex: off, the plain model" in page_text(page)
 
     choose(page, "Model", viewer_model.name)           # back, done (not only chosen) before the test ends
     wait_for(lambda: f"{viewer_model.name} at rest at its start posture" in page_text(page), 30,
@@ -895,34 +896,22 @@ def test_catalog_lists_every_variant_with_its_description_and_each_loads(tmp_pat
     assert cat.entries["hand24"].fmu_path == tmp_path / "HandSim.fmu"
 
 
-def test_core_driver_steps_as_the_fmu_and_the_reflex_switches_on_and_off(hand_spec, hand_fmu):
-    """The core stepped directly gives the FMU's outputs bit for bit; switching the reflex on
-    mid-run hands over at the FMU's state without a jump and steps the extended state
-    (the preset gains when every gain is 0); parameters apply at the next step; off again,
-    the core steps the plain state; a reset with the reflex off goes back to the FMU."""
-    from handsim.viewer.core_runner import REFLEX_PRESET, CoreDriver
+def test_the_reflex_switches_on_and_off_in_the_running_fmu(hand_spec, hand_fmu):
+    """Switching the reflex on mid-run sets the FMU's reflex.* without a jump (the preset
+    gains when every gain is 0) and the reflex then changes what the muscles receive;
+    parameters apply at the next step; a reset keeps them; off is every gain 0 again."""
+    from handsim.limits import REFLEX_NAMES
     from handsim.viewer.fmu_runner import FmuDriver
-    from handsim.viewer.simulation import Simulation
+    from handsim.viewer.simulation import REFLEX_PRESET, Simulation
 
     spec, path = hand_spec
     model = handsim.Model(spec, path)
     u = np.zeros(model.nmus)
     u[[i for i, n in enumerate(model.muscle_names) if n.startswith("FD")]] = 0.4
-
-    fmu = FmuDriver(hand_fmu, model, "make fmu")
-    try:
-        fmu.reset()
-        core = CoreDriver(handsim.Model(spec, path), fmu.tips, fmu.q_start, fmu.solver_h)
-        for _ in range(20):
-            for d in (fmu, core):
-                d.set_inputs(u)
-                d.do_step(0.01)
-        for a, b in zip(fmu.outputs(), core.outputs()):
-            np.testing.assert_array_equal(a, b)
-    finally:
-        fmu.close()
-
-    sim = Simulation(FmuDriver(hand_fmu, model, "make fmu"), core=handsim.Model(spec, path))
+    sim = Simulation(FmuDriver(hand_fmu, model, "make fmu"))
+    fmu = sim.fmu
+    assert sim.reflex_supported
+    vr = [fmu.vr[f"reflex.{n}"] for n in REFLEX_NAMES]
     sim.set_speed(None)
     sim.set_excitations(u)
     sim.start()
@@ -931,31 +920,28 @@ def test_core_driver_steps_as_the_fmu_and_the_reflex_switches_on_and_off(hand_sp
         sim.play(False)
         wait_for(lambda: not sim.snapshot().playing, 5, "the pause")
         before = sim.snapshot()
-        assert before.stepper == "FMU" and not before.reflex
+        assert not before.reflex and not before.reflex_active
         sim.set_reflex(True, {"gain_length": 0.0, "gain_velocity": 0.0, "gain_force": 0.0})
         wait_for(lambda: sim.snapshot().reflex, 5, "the reflex to switch on")
-        snap, d = sim.snapshot(), sim.driver
-        assert isinstance(d, CoreDriver) and snap.stepper == "core"
-        assert snap.t == before.t
+        snap = sim.snapshot()
+        assert snap.t == before.t and snap.reflex_active
         np.testing.assert_allclose(snap.q, before.q, rtol=0, atol=1e-12)        # bumpless
-        np.testing.assert_allclose(snap.force, before.force, rtol=1e-9)
-        assert d.model.reflex_active and snap.reflex_active and snap.nstate == len(d.state) == model.nxr
-        assert {k: d.model.reflex[k] for k in REFLEX_PRESET} == REFLEX_PRESET
-        X0 = d.state.copy()
+        got = dict(zip(REFLEX_NAMES, fmu._slave.getReal(vr)))
+        assert {k: got[k] for k in REFLEX_PRESET} == REFLEX_PRESET             # in the FMU itself
+        assert snap.reflex_added < 1e-9                                         # nothing in transit yet
+        sim.set_excitations(np.zeros(model.nmus))                               # the flexors let go: stretch
         sim.play(True)
-        wait_for(lambda: sim.snapshot().t > before.t + 0.2, 20, "the reflex model to step")
-        assert not np.array_equal(d.state[model.nx:], X0[model.nx:])           # the reflex's own states move
+        wait_for(lambda: sim.snapshot().reflex_added > 1e-3, 20, "the reflex to change the excitations")
         sim.set_reflex(True, {"gain_length": 2.0, "gain_velocity": 0.1, "delay": 0.03})
-        wait_for(lambda: d.model.reflex["gain_length"] == 2.0 and d.model.reflex["delay"] == 0.03, 5,
-                 "the new gains")
+        wait_for(lambda: dict(zip(REFLEX_NAMES, fmu._slave.getReal(vr)))["delay"] == 0.03, 5, "the new gains")
+        sim.play(False)
+        sim.reset()
+        wait_for(lambda: sim.snapshot().t == 0.0, 5, "the reset")
+        assert dict(zip(REFLEX_NAMES, fmu._slave.getReal(vr)))["gain_length"] == 2.0   # kept over the reset
         sim.set_reflex(False)
         wait_for(lambda: not sim.snapshot().reflex, 5, "the reflex to switch off")
-        t_off = sim.snapshot().t
-        assert sim.driver is d and not d.model.reflex_active and len(d.state) == model.nx
-        wait_for(lambda: sim.snapshot().t > t_off + 0.1, 20, "the plain model to step on the core")
-        assert sim.snapshot().stepper == "core" and sim.snapshot().nstate == model.nx
-        sim.reset()
-        wait_for(lambda: sim.snapshot().stepper == "FMU", 5, "the reset to go back to the FMU")
-        assert sim.driver is sim.fmu
+        got = dict(zip(REFLEX_NAMES, fmu._slave.getReal(vr)))
+        assert all(got[g] == 0.0 for g in ("gain_length", "gain_velocity", "gain_force"))
+        assert not sim.snapshot().reflex_active and sim.snapshot().reflex_added == 0.0
     finally:
         sim.stop()

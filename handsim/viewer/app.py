@@ -83,7 +83,7 @@ class App:
         self.opts = opts
         self.model = model
         self.live = Live.from_options(opts, model.muscle_names)    # LiveError: bad live options
-        self.sim = Simulation(fmu, core=handsim.Model(model.spec, model.path))
+        self.sim = Simulation(fmu)
         if self.live is not None:
             self.sim.follow(self.live.excitations)
         self.server = viser.ViserServer(host=opts.host, port=opts.port, label="handsim", verbose=False)
@@ -217,8 +217,7 @@ class App:
         except FmuOpenError as exc:
             return refuse(str(exc).replace(str(entry.fmu_path), fmu_shown))
         try:
-            sim = Simulation(fmu, playing=False, note=f"{name} at rest at its start posture; press Play",
-                             core=handsim.Model(model.spec, model.path))
+            sim = Simulation(fmu, playing=False, note=f"{name} at rest at its start posture; press Play")
         except Exception as exc:  # noqa: BLE001 - the FMU refused to start: keep the old model
             fmu.close()
             return refuse(f"{fmu_shown} did not start ({_one_line(exc)}): rebuild it with `{entry.how}`")

@@ -289,15 +289,15 @@ class ModelPanel:
     def _add_reflex(self, gui, folder):
         from handsim.limits import REFLEX_PARAMETERS
 
-        from .core_runner import REFLEX_PRESET
+        from .simulation import REFLEX_PRESET
 
         supported = getattr(self.sim, "reflex_supported", False)
         preset = ", ".join(f"{k} {v:g}" for k, v in REFLEX_PRESET.items())
         with folder("Stretch reflex"):
             self.reflex_on = gui.add_checkbox("Reflex on", initial_value=False, disabled=not supported,
                                               hint="per-muscle length, velocity and force feedback through the "
-                                                   "loop delay (the core's hs_reflex); switched on mid-run "
-                                                   "without a jump")
+                                                   "loop delay (the FMU's reflex.* parameters); switched on "
+                                                   "mid-run without a jump")
             self.reflex_sliders = {}
             for name, start, lo, hi, unit, what in REFLEX_PARAMETERS:
                 label = name if unit == "1" else f"{name} ({unit})"
@@ -308,10 +308,10 @@ class ModelPanel:
                 self.reflex_sliders[name] = h
             self.reflex_status = gui.add_markdown("Reflex: off")
             gui.add_markdown(f"*Switched on with every gain 0, the reflex starts with {preset} (a preset: the "
-                             "sliders show it). Changes take effect at the next step. The reflex runs on the "
-                             "core directly (the FMU has no reflex inputs); the stability readout is the "
-                             "model's without the reflex.*" if supported else
-                             "*No stretch reflex here: this simulation has no core model.*")
+                             "sliders show it). Changes take effect at the next step (the FMU's tunable "
+                             "reflex.* parameters); the stability readout is the model's without the reflex.*"
+                             if supported else "*No stretch reflex here: this FMU has no reflex.* parameters "
+                             "(built before them: rebuild it).*")
         self.reflex_on.on_update(self._reflex_handler)
 
     def reflex_params(self) -> dict:
@@ -320,7 +320,7 @@ class ModelPanel:
     def _reflex_handler(self, event):
         if event.client is None or self.removed:     # set here (the preset) or by refresh()
             return
-        from .core_runner import with_preset
+        from .simulation import with_preset
 
         on = bool(self.reflex_on.value)
         params = self.reflex_params()
@@ -334,13 +334,12 @@ class ModelPanel:
 
     def _refresh_reflex(self, snap):
         if snap.reflex:
-            text = _lines(f"Reflex: on, the core steps the extended state ({snap.nstate} states)",
+            p = snap.reflex_params or {}
+            text = _lines("Reflex: on, " + ", ".join(f"{k} {p[k]:g}" for k in p),
                           f"Reflex active: {'yes' if snap.reflex_active else 'no (every gain 0)'}",
                           f"Reflex excitation change: {snap.reflex_added:.3f} (largest over the muscles, last step)")
-        elif snap.stepper == "core":
-            text = f"Reflex: off, the core steps the plain state ({snap.nstate} states) until the next reset"
         else:
-            text = "Reflex: off, the FMU steps the plain state"
+            text = "Reflex: off, the plain model"
         _set(self.reflex_status, text)
 
     # --- muscles, plots, recording ------------------------------------------------------

@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from handsim.codegen import DEFAULT_SOLVER_H
+from handsim import limits
 from handsim.limits import AXES as TIP_AXES, FINGERTIPS
 
 
@@ -88,6 +89,14 @@ class FmuDriver:
         self.vr_out = ([self.vr[f"q.{n}"] for n in self.dof_names] + [self.vr[f"qd.{n}"] for n in self.dof_names]
                        + [self.vr[f"activation.{n}"] for n in self.muscle_names]
                        + [self.vr[f"force.{n}"] for n in self.muscle_names])
+        # stretch reflexes: the FMU's tunable reflex.* parameters and what each muscle receives
+        # (an FMU built before them has neither: has_reflex is False)
+        names = [f"reflex.{n}" for n in limits.REFLEX_NAMES]
+        ueff = [f"excitation_effective.{n}" for n in self.muscle_names]
+        self.has_reflex = all(n in self.vr for n in names + ueff)
+        self.vr_reflex = [self.vr[n] for n in names] if self.has_reflex else []
+        self.vr_ueff = [self.vr[n] for n in ueff] if self.has_reflex else []
+        self.reflex = dict(limits.REFLEX_DEFAULTS)
         self.q_start = np.array([float(self.start[f"q0.{n}"]) for n in self.dof_names])
         self.solver_h = solver_step(self.start)
         self.messages: list[str] = []
@@ -151,6 +160,8 @@ class FmuDriver:
         self._call("fmi2SetReal(q0)", s.setReal, self.vr_q0, [float(v) for v in q0])
         self._call("fmi2SetReal(a0)", s.setReal, self.vr_a0, [float(v) for v in a0])
         self.set_inputs(u if u is not None else np.zeros(len(self.vr_exc)), tip)
+        if self.has_reflex:      # fmi2Reset put them back to their start values
+            self._call("fmi2SetReal(reflex)", s.setReal, self.vr_reflex, [self.reflex[n] for n in limits.REFLEX_NAMES])
         self._call("fmi2ExitInitializationMode", s.exitInitializationMode)
         self._initialized = True
         self.time = 0.0
@@ -162,6 +173,20 @@ class FmuDriver:
         if self.vr_tip:
             f = np.zeros(len(self.vr_tip)) if tip is None else np.asarray(tip, float).reshape(-1)
             self._call("fmi2SetReal(fingertip_force)", self._slave.setReal, self.vr_tip, f.tolist())
+
+    def set_reflex(self, params: dict):
+        """The stretch reflex's parameters (names of limits.REFLEX_PARAMETERS; the others kept),
+        tunable: from the next doStep on. Switched on from every gain 0, the FMU starts the
+        reflex states from the current state."""
+        if not self.has_reflex:
+            raise FmuStepError(f"{self.path.name} has no reflex.* parameters: rebuild it")
+        new = dict(self.reflex, **params)
+        self._call("fmi2SetReal(reflex)", self._slave.setReal, self.vr_reflex, [float(new[n]) for n in limits.REFLEX_NAMES])
+        self.reflex = new
+
+    def effective_excitations(self) -> np.ndarray:
+        """What each muscle receives now (the FMU's excitation_effective)."""
+        return np.array(self._call("fmi2GetReal", self._slave.getReal, self.vr_ueff))
 
     def do_step(self, H: float):
         """One communication step; on failure the FMU is back at the last good point."""

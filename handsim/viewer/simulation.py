@@ -11,11 +11,10 @@ back to the last good communication point, so play retries from there and reset 
 over. Before pausing, the step is retried once in pieces shorter than solver.h (smaller
 internal steps).
 
-Stretch reflexes (set_reflex) run on the core directly: the FMU has no reflex inputs, so
-switching the reflex on hands the running simulation over to a core_runner.CoreDriver at
-the FMU's current state (the same step, bit for bit, without the reflex), which goes on
-with the reflex on the extended state. Switched off, the core steps the plain state; the
-next reset, preset or paper test with the reflex off goes back to the FMU.
+Stretch reflexes (set_reflex) are the FMU's own: its tunable reflex.* parameters, set
+between two steps. Switched on, the FMU starts the reflex states from that moment's state
+(nothing in transit, the references at the current fibres: no jump); off is every gain 0,
+the plain model. A reset keeps the reflex as it was set.
 """
 from __future__ import annotations
 
@@ -26,8 +25,29 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .core_runner import CoreDriver, with_preset
+from handsim import limits
+
 from .fmu_runner import FmuDriver, FmuStepError
+
+# Switched on with every gain 0, the reflex starts with these (a stretch reflex that is
+# clearly there: said in the panel).
+REFLEX_PRESET = {"gain_length": 1.0, "gain_velocity": 0.1}
+REFLEX_GAINS = ("gain_length", "gain_velocity", "gain_force")
+
+
+def with_preset(params: dict) -> dict:
+    """The parameters to switch on with: REFLEX_PRESET's gains when every gain is 0."""
+    out = dict(limits.REFLEX_DEFAULTS, **params)
+    if all(out[g] == 0.0 for g in REFLEX_GAINS):
+        out.update(REFLEX_PRESET)
+    return out
+
+
+def switched_off(params: dict) -> dict:
+    """The parameters with every gain 0 (the plain model), delay and t_ref kept."""
+    out = dict(limits.REFLEX_DEFAULTS, **params)
+    out.update({g: 0.0 for g in REFLEX_GAINS})
+    return out
 
 COMM_STEP = 0.01        # s of simulated time per doStep
 MAX_LAG = 0.25          # s of wall time behind schedule before the backlog is dropped
@@ -64,21 +84,17 @@ class Snapshot:
     seq: int = 0
     note: str = ""
     step_ms: float = 0.0           # wall time of one doStep (mean over the last 100)
-    stepper: str = "FMU"           # what steps: "FMU" or "core"
-    reflex: bool = False           # the reflex is on (the extended state is stepped)
-    reflex_active: bool = False    # the core's reflex has a nonzero gain
-    nstate: int = 0                # size of the state stepped
-    reflex_added: float = 0.0      # largest change of an excitation by the reflex, last step
+    reflex: bool = False           # the reflex is switched on
+    reflex_active: bool = False    # the FMU's reflex has a nonzero gain
+    reflex_params: dict | None = None   # the FMU's reflex.* values
+    reflex_added: float = 0.0      # largest change of an excitation by the reflex (excitation_effective - excitation)
 
 
 class Simulation:
-    def __init__(self, fmu: FmuDriver, playing: bool = True, note: str = "", core=None):
-        """Steps `fmu` from rest at its start posture once started, playing or paused.
-        `core`: a handsim.Model of the FMU's model, of this simulation's own, for the
-        stretch reflex (None: no reflex)."""
+    def __init__(self, fmu: FmuDriver, playing: bool = True, note: str = ""):
+        """Steps `fmu` from rest at its start posture once started, playing or paused."""
         self.fmu = fmu
-        self.driver = fmu                 # what steps: the FMU, or the core (a CoreDriver)
-        self.core_model = core
+        self.driver = fmu                 # what steps
         self._reflex = (False, {})        # asked for: (on, parameters)
         self._reflex_applied = (False, {})
         self.nmus, self.nq = len(fmu.muscle_names), len(fmu.dof_names)
@@ -121,11 +137,11 @@ class Simulation:
     # --- the stretch reflex -------------------------------------------------------------
     @property
     def reflex_supported(self) -> bool:
-        return self.core_model is not None
+        return self.fmu.has_reflex
 
     def set_reflex(self, on: bool, params: dict | None = None):
         """Stretch reflex on or off with `params` (names of limits.REFLEX_PARAMETERS; every
-        gain 0 switches on with core_runner.REFLEX_PRESET): from the next step on."""
+        gain 0 switches on with REFLEX_PRESET): from the next step on."""
         if not self.reflex_supported:
             return
         with self._lock:
@@ -133,30 +149,20 @@ class Simulation:
         self._wake.set()
 
     def _apply_reflex(self):
-        """In the thread, between steps: hand over to the core if needed, set the reflex."""
+        """In the thread, between steps: the FMU's reflex.* as asked."""
         with self._lock:
             want = self._reflex
             u = self._u.copy()
         if want == self._reflex_applied:
             return
         on, params = want
+        try:
+            self.fmu.set_reflex(with_preset(params) if on else switched_off(params))
+        except FmuStepError as exc:
+            with self._lock:
+                self._error = f"stretch reflex: {exc}"
         self._reflex_applied = want
-        if on and self.driver is self.fmu:
-            try:
-                self.driver = CoreDriver.take_over(self.fmu, self.core_model, u)
-            except (FmuStepError, ValueError, RuntimeError) as exc:    # CoreError is a RuntimeError
-                with self._lock:
-                    self._error, self._playing = f"stretch reflex: the core cannot take over here ({exc})", False
-                self._publish(u)
-                return
-        if isinstance(self.driver, CoreDriver):
-            self.driver.set_reflex(on, with_preset(params) if on else params)
         self._publish(u)
-
-    def _restart_driver(self):
-        """Before a reset: back to the FMU unless the reflex is on."""
-        if self.driver is not self.fmu and not self._reflex_applied[0]:
-            self.driver = self.fmu
 
     def follow(self, source):
         """Live mode: take the excitations from source() (an array, one per muscle) before
@@ -250,15 +256,21 @@ class Simulation:
         step_ms = 1000.0 * sum(walls) / len(walls) if walls else 0.0
         paper = None if self._paper_t0 is None else self.driver.time - self._paper_t0
         d = self.driver
-        core = isinstance(d, CoreDriver)
-        reflex = core and d.reflex_on
+        reflex = self._reflex_applied[0]
+        params = dict(d.reflex) if d.has_reflex else None
+        added = 0.0
+        if reflex:
+            try:
+                added = float(np.abs(d.effective_excitations() - np.clip(u, 0.0, 1.0)).max())
+            except FmuStepError:
+                added = float("nan")
         return Snapshot(t=d.time, q=q, qd=qd, activation=a, force=f, u=u.copy(), tip=self._tip.copy(),
                         u_rev=self._u_rev,
                         playing=self._playing, rtf=rtf if self._playing else 0.0, steps=self._steps,
                         error=self._error, paper_test=paper, seq=self._seq, note=self._note, step_ms=step_ms,
-                        stepper="core" if core else "FMU", reflex=reflex,
-                        reflex_active=core and d.model.reflex_active, nstate=len(d.state) if core else 0,
-                        reflex_added=d.added if reflex else 0.0)
+                        reflex=reflex, reflex_params=params,
+                        reflex_active=bool(params) and any(params[g] != 0.0 for g in REFLEX_GAINS),
+                        reflex_added=added)
 
     def _publish(self, u):
         try:
@@ -276,7 +288,6 @@ class Simulation:
             actions, self._pending = self._pending, []
             u, tip = self._u.copy(), self._tip.copy()
         for act in actions:
-            self._restart_driver()
             try:
                 if act[0] == "reset":
                     self.driver.reset(q0=act[1], u=u, tip=tip)
