@@ -1,207 +1,400 @@
-"""Could stretch reflexes with a physiological loop delay stabilise the hand's equilibria?
-A linear study on the exact linearisation of the model at the paper's 8 equilibria.
+"""Can stretch reflexes with a physiological loop delay stabilise the hand's equilibria?
+The study of the core's reflex model (fmu_src/hs_reflex.c; Model.set_reflex) at the
+paper's 8 equilibria (postures A, B, C, L at min and max effort):
 
-Reflex law (per muscle i, excitation added to the command):
-    e_i(t) = g_l (s_i - r_i) + g_v ds_i/dt, delayed by tau,
-where s_i is the muscle's contraction state (fibre length along the tendon in optimal
-fibre lengths: what a spindle senses), g_l in excitation per optimal fibre length and g_v
-in excitation per optimal fibre length per second. The delay is an N-stage lag chain (N
-first-order lags of tau/N each: a stable, exactly differentiable stand-in for a pure delay
-with the same mean delay, as a model with extra states would carry it).
+1. linear: the eigenvalues of the core's exact extended linearisation (reflex_linear)
+   against the gain of length, length + velocity and force feedback at loop delays of
+   10-60 ms, against the delay at a few gains, and over a combined grid of all three,
+   with the slow-filter reference (t_ref 0.5 s) and a fixed one (t_ref 1000 s); and the
+   gravity-off passive start (a stable plain model) as the case that shows what the delay
+   does: the gain where the loop turns unstable and the frequency of that mode;
+2. time domain: a 0.5 N, 50 ms index-tip pulse at each equilibrium, plain and with two
+   reflex settings, stepped with the reflex on (reflex_time);
+3. the paper's voluntary test with the reflex on at a few settings against plain.
 
-The reference r must follow voluntary commands, so that the reflex resists perturbations
-and not intended motion. Two choices are analysed:
-- ``equilibrium``: r is the fibre length of the static equilibrium the current command
-  holds; around a held posture it is constant, so the reflex acts at every frequency.
-- ``filter``: r follows s through a first-order filter of time constant T_ref (cheap in a
-  real-time model); the reflex then fades below 1/T_ref, also for slow drift.
+Gains are in the units of SCONE's MuscleReflex: excitation per optimal fibre length
+(length), per optimal fibre length per second (velocity), per F_max (force; here
+gain_force > 0 removes excitation, SCONE's KF > 0 adds it).
 
-Around an equilibrium (x*, u*) with dx/dt = A dx + B du (A = -f_xdot^-1 f_x,
-B = -f_xdot^-1 f_u, from the core's exact Jacobians), the loop adds states z (N per
-muscle) and, with the filter, r: an augmented linear system whose eigenvalues are exact
-for small perturbations. Caveat: a muscle at zero command cannot be inhibited below zero
-excitation; the linear analysis lets its reflex act in both directions, so at min-effort
-equilibria (many muscles at u = 0) it overstates what a one-sided reflex can do.
-
-``python -m handsim.paper.reflex [--out DIR]`` writes reflex.json, reflex.md and plots."""
+``python -m handsim.paper.reflex --out DIR [--workers 2] [--quick] [--report-only]``
+writes reflex.json, reflex.md (report section 10, generated from the numbers) and plots."""
 from __future__ import annotations
 
 import argparse
 import json
+import multiprocessing
+import time
+from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 
 import numpy as np
 
 from ..atomic_file import write_text
 from ..equilibrium import EFFORTS, cached_equilibria, single_threaded_blas
-from ..model import Model, load_model
+from ..model import load_model
+from . import reflex_linear as lin
+from . import reflex_time as td
 
-N_LAGS = 4
-DELAYS_S = (0.0, 0.010, 0.025, 0.040, 0.060)
-GAINS = tuple(np.round(np.logspace(-3, 2, 26), 8))   # g_l, excitation per L_CEopt
-VELOCITY_RATIO_S = 0.1                                  # g_v = ratio x g_l (s)
-T_REF_S = 0.5
+MODELS = ("hand24", "hand37", "hand24+orl+ligaments+extensor", "hand37+orl+ligaments+extensor")
+QUICK_MODELS = ("hand24",)
+KINDS = ("length", "length+velocity", "force")
+DELAYS_S = (0.010, 0.025, 0.040, 0.060)
 DELAY_PHYSIOLOGICAL_S = 0.025
+REFERENCES = {"filter": 0.5, "fixed": 1000.0}          # t_ref (s): slow filter, ~ a fixed reference
+GAINS = (1e-3, 1e-2, 3e-2, 0.1, 0.3, 1.0, 3.0, 10.0)
+FORCE_GAINS = tuple(-g for g in (10.0, 3.0, 1.0, 0.3, 0.1, 0.01)) + (0.01, 0.1, 0.3, 1.0, 3.0, 10.0)
+VELOCITY_RATIO_S = 0.1                                   # length+velocity: g_v = 0.1 s x g_l
+DELAY_SWEEP_S = (0.001, 0.0025, 0.005, 0.010, 0.025, 0.060, 0.200)
+DELAY_SWEEP_GAINS = {"length": (0.1, 1.0, 10.0), "length+velocity": (0.1, 1.0, 10.0), "force": (-1.0, 1.0, 3.0)}
+COMBINED = {"gain_length": (0.0, 0.1, 1.0, 10.0), "gain_velocity": (0.0, 0.01, 0.1),
+            "gain_force": (-1.0, 0.0, 1.0, 3.0), "delay": (0.001, 0.025), "t_ref": 1000.0}
+# gravity off: the gain where the passive start turns unstable, per feedback kind
+CRITICAL_KINDS = {"length": (1e-4, 100.0), "velocity": (1e-5, 10.0), "length+velocity": (1e-4, 100.0),
+                  "force inhibition": (1e-4, 10.0), "force excitation": (1e-4, 10.0)}
+CRITICAL_DELAYS_S = (0.001, 0.010, 0.025, 0.060)
+GRAVITY_OFF_MODELS = ("hand24", "hand37")
+# time domain: the published-range length/velocity setting and, from the linear study, the
+# combined-grid setting with the lowest max MRE at the physiological delay
+PUBLISHED_LIKE = lin.setting(gain_length=1.0, gain_velocity=0.1, delay=0.025, t_ref=1000.0)
+VOLUNTARY = {
+    "g_l 0.003": lin.setting(gain_length=0.003, delay=0.025, t_ref=0.5),
+    "g_l 0.1, g_v 0.01": lin.setting(gain_length=0.1, gain_velocity=0.01, delay=0.025, t_ref=0.5),
+    "g_l 1, g_v 0.1": lin.setting(gain_length=1.0, gain_velocity=0.1, delay=0.025, t_ref=0.5),
+    "g_l 1, g_v 0.1, fixed ref": lin.setting(gain_length=1.0, gain_velocity=0.1, delay=0.025, t_ref=1000.0),
+    "g_f 1 (inhibition)": lin.setting(gain_force=1.0, delay=0.025, t_ref=0.5),
+}
+VOLUNTARY_DOFS = ("flexion", "mcp2_flexion", "pm2_flexion", "md2_flexion", "cmc_flexion")
+H_PAPER = 3e-3
 
 
-def system(model: Model, x, u):
-    fx, fxdot, fu = model.jacobians(x, np.zeros(model.nx), u)
-    A = -np.linalg.solve(fxdot, fx)
-    B = -np.linalg.solve(fxdot, fu)
-    return A, B
+def kind_setting(kind: str, gain: float, delay: float, t_ref: float) -> dict:
+    """The reflex setting of one feedback kind at one gain."""
+    if kind == "length":
+        return lin.setting(gain_length=gain, delay=delay, t_ref=t_ref)
+    if kind == "velocity":
+        return lin.setting(gain_velocity=gain, delay=delay, t_ref=t_ref)
+    if kind == "length+velocity":
+        return lin.setting(gain_length=gain, gain_velocity=VELOCITY_RATIO_S * gain, delay=delay, t_ref=t_ref)
+    if kind == "force":
+        return lin.setting(gain_force=gain, delay=delay, t_ref=t_ref)
+    if kind == "force inhibition":
+        return lin.setting(gain_force=abs(gain), delay=delay, t_ref=t_ref)
+    if kind == "force excitation":
+        return lin.setting(gain_force=-abs(gain), delay=delay, t_ref=t_ref)
+    raise ValueError(f"unknown feedback kind {kind!r}: one of {', '.join(KINDS + tuple(CRITICAL_KINDS))}")
 
 
-def augmented(model: Model, A, B, g_l, g_v, delay, reference="equilibrium", t_ref=T_REF_S, n_lags=N_LAGS):
-    """The closed loop's system matrix: states [dx, z (n_lags x nmus, muscle-major by
-    stage), r (nmus, filter reference only)]."""
-    nx, nm, nq = model.nx, model.nmus, model.nq
-    S = np.zeros((nm, nx))
-    S[np.arange(nm), 2 * nq + np.arange(nm)] = 1.0          # picks s
-    Y = g_l * S + g_v * S @ A                                # sensed signal, equilibrium reference
-    nr = nm if reference == "filter" else 0
-    if delay == 0.0:
-        M = np.zeros((nx + nr, nx + nr))
-        M[:nx, :nx] = A + B @ Y
-        if nr:
-            M[:nx, nx:] = -g_l * B
-            M[nx:, :nx] = S / t_ref
-            M[nx:, nx:] = -np.eye(nm) / t_ref
-        return M
-    T = delay / n_lags
-    nz = n_lags * nm
-    n = nx + nz + nr
-    M = np.zeros((n, n))
-    M[:nx, :nx] = A
-    M[:nx, nx + (n_lags - 1) * nm: nx + nz] = B               # du = last stage
-    for k in range(n_lags):
-        rows = slice(nx + k * nm, nx + (k + 1) * nm)
-        M[rows, rows] = -np.eye(nm) / T
-        if k == 0:
-            M[rows, :nx] = Y / T
-            if nr:
-                M[rows, nx + nz:] = -g_l * np.eye(nm) / T
+# --- worker tasks (each loads its model; picklable arguments only) ------------------------------
+_MODELS: dict = {}
+
+
+def _model(name: str, gravity: bool = True):
+    key = (name, gravity)
+    if key not in _MODELS:
+        m = load_model(name)
+        m.set_gravity(gravity)
+        if gravity:
+            eqs = cached_equilibria(m)
+            points = {f"{p}/{e}": (eqs[p][e].x, eqs[p][e].u) for p in eqs for e in EFFORTS}
         else:
-            M[rows, nx + (k - 1) * nm: nx + k * nm] = np.eye(nm) / T
-    if nr:
-        M[nx + nz:, :nx] = S / t_ref
-        M[nx + nz:, nx + nz:] = -np.eye(nm) / t_ref
-    return M
+            points = {"passive": (m.passive_start(), np.zeros(m.nmus))}
+        _MODELS[key] = (m, points)
+    return _MODELS[key]
 
 
-def mre(M) -> float:
-    return float(np.linalg.eigvals(M).real.max())
+def _max(row, key):
+    vals = [r[key] for r in row.values() if r[key] is not None]
+    return max(vals) if vals else None
 
 
-def study(name: str, progress: bool = True) -> dict:
+def curve_task(name: str, settings: list, want_mode: bool = True) -> dict:
+    """Every setting at the 8 equilibria: {"points": [{cell: eig summary}], "mode": the
+    worst mode at the setting with the lowest max MRE (at its worst equilibrium),
+    "mode_joint": the same over the hand's modes only}."""
+    with single_threaded_blas():
+        m, points = _model(name)
+        rows = [{c: lin.eig_summary(lin.closed_loop(m, x, u, s), m) for c, (x, u) in points.items()} for s in settings]
+        out = {"points": rows}
+        if want_mode:
+            for key, metric, joint in (("mode", "mre", False), ("mode_joint", "mre_joint", True)):
+                mx = [_max(row, metric) for row in rows]
+                if all(v is None for v in mx):
+                    continue
+                k = int(np.nanargmin([np.nan if v is None else v for v in mx]))
+                cell = max((c for c in rows[k] if rows[k][c][metric] is not None), key=lambda c: rows[k][c][metric])
+                mode = lin.worst_mode(m, lin.closed_loop(m, *points[cell], settings[k]), joint_only=joint)
+                out[key] = {"index": k, "cell": cell, **(mode or {})}
+        return out
+
+
+def gravity_off_task(name: str, kind: str, delay: float, t_ref: float) -> dict:
+    """The gravity-off passive start: the gain where it turns unstable (any mode; the
+    hand's modes only) and the crossing mode."""
+    with single_threaded_blas():
+        m, points = _model(name, gravity=False)
+        x, u = points["passive"]
+
+        def summary(g):
+            return lin.eig_summary(lin.closed_loop(m, x, u, kind_setting(kind, g, delay, t_ref)), m)
+
+        lo, hi = CRITICAL_KINDS[kind]
+        out = {"kind": kind, "delay_s": delay, "t_ref_s": t_ref, "range": [lo, hi]}
+        for key, metric, joint in (("any", "mre", False), ("joint", "mre_joint", True)):
+            g_c = lin.critical_gain(lambda g: (summary(g)[metric] or -np.inf), lo, hi)
+            mode = None
+            if g_c is not None:
+                mode = lin.worst_mode(m, lin.closed_loop(m, x, u, kind_setting(kind, g_c * 1.002, delay, t_ref)),
+                                      joint_only=joint)
+            out[key] = {"critical_gain": g_c, "mode": mode,
+                        "stable_at_range_end": g_c is None and (summary(hi)[metric] or -np.inf) <= 0}
+        return out
+
+
+def pulse_task(name: str, settings: dict, h: float) -> dict:
+    """The pulse at every equilibrium with each setting {label: setting or None (plain)}."""
+    with single_threaded_blas():
+        m, points = _model(name)
+        out = {}
+        for label, s in settings.items():
+            m.set_reflex(**(s or lin.setting()))
+            out[label] = {c: td.pulse_response(m, x, u, h) for c, (x, u) in points.items()}
+        m.set_reflex(**lin.setting())
+        return out
+
+
+def gravity_off_pulse_task(name: str, settings: dict, h: float) -> dict:
+    with single_threaded_blas():
+        m, points = _model(name, gravity=False)
+        x, u = points["passive"]
+        out = {}
+        for label, s in settings.items():
+            m.set_reflex(**(s or lin.setting()))
+            out[label] = td.pulse_response(m, x, u, h)
+        m.set_reflex(**lin.setting())
+        return out
+
+
+def voluntary_task(name: str, h: float, keep_traces: bool) -> dict:
+    with single_threaded_blas():
+        m = load_model(name)
+        every = max(1, int(round(0.01 / h)))
+        return td.voluntary_comparison(m, m.passive_start(), VOLUNTARY, h,
+                                       keep_dofs=VOLUNTARY_DOFS if keep_traces else (), every=every)
+
+
+# --- the study ------------------------------------------------------------------------------------
+def _linear_jobs(models) -> list:
+    """(key, function, args): the gain sweeps, delay sweeps, combined grid, gravity off."""
+    jobs = []
+    for name in models:
+        for ref, t_ref in REFERENCES.items():
+            for kind in KINDS:
+                gains = FORCE_GAINS if kind == "force" else GAINS
+                for d in DELAYS_S:
+                    jobs.append((("gain", name, ref, kind, d), curve_task,
+                                 (name, [kind_setting(kind, g, d, t_ref) for g in gains])))
+                for g in DELAY_SWEEP_GAINS[kind]:
+                    jobs.append((("delay", name, ref, kind, g), curve_task,
+                                 (name, [kind_setting(kind, g, d, t_ref) for d in DELAY_SWEEP_S])))
+        for d in COMBINED["delay"]:
+            for gl in COMBINED["gain_length"]:       # one job per g_l
+                settings = [lin.setting(gl, gv, gf, d, COMBINED["t_ref"])
+                            for gv in COMBINED["gain_velocity"] for gf in COMBINED["gain_force"]]
+                jobs.append((("combined", name, d, gl), curve_task, (name, settings)))
+        for ref, t_ref in (REFERENCES.items() if name in GRAVITY_OFF_MODELS else ()):
+            for kind in CRITICAL_KINDS:
+                for d in CRITICAL_DELAYS_S:
+                    jobs.append((("gravity_off", name, ref, kind, d), gravity_off_task, (name, kind, d, t_ref)))
+    return jobs
+
+
+def _run_jobs(jobs, workers: int, progress: bool, desc: str) -> dict:
     from tqdm import tqdm
-    model = load_model(name)
-    eqs = cached_equilibria(model)
-    cells = [(p, e) for p in eqs for e in EFFORTS]
-    systems = {f"{p}/{e}": system(model, eqs[p][e].x, eqs[p][e].u) for p, e in cells}
-    out = {"model": name, "gains": list(GAINS), "delays_s": list(DELAYS_S), "n_lags": N_LAGS,
-           "velocity_ratio_s": VELOCITY_RATIO_S, "t_ref_s": T_REF_S, "curves": {}}
-    jobs = [(ref, kind, d) for ref in ("equilibrium", "filter") for kind in ("length", "length+velocity")
-            for d in DELAYS_S]
-    for ref, kind, d in tqdm(jobs, desc=f"reflex {name}", disable=not progress):
-        rows = []
-        for g in GAINS:
-            gv = g * VELOCITY_RATIO_S if kind == "length+velocity" else 0.0
-            per = {c: mre(augmented(model, A, B, g, gv, d, ref)) for c, (A, B) in systems.items()}
-            rows.append(per)
-        out["curves"][f"{ref}|{kind}|{d:g}"] = rows
-    out["plain_mre"] = {c: mre(A) for c, (A, _) in systems.items()}
+    out = {}
+    bar = tqdm(total=len(jobs), desc=desc, disable=not progress)
+    if workers <= 1:
+        for key, fn, args in jobs:
+            out[key] = fn(*args)
+            bar.update()
+    else:
+        with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn")) as pool:
+            futures = {pool.submit(fn, *args): key for key, fn, args in jobs}
+            for f in as_completed(futures):
+                out[futures[f]] = f.result()
+                bar.update()
+    bar.close()
     return out
 
 
-def smallest_stabilising(res: dict, key: str):
-    """(smallest gain with all 8 stable, or None) for a curve; and the gain band where all are."""
-    rows = res["curves"][key]
-    ok = [g for g, r in zip(res["gains"], rows) if max(r.values()) < 0]
-    return (min(ok) if ok else None), ((min(ok), max(ok)) if ok else None)
+def _curve_summary(points: list, values: list, modes: dict) -> dict:
+    """A curve's numbers: per value the max MRE (all modes; the hand's modes only), stable
+    count and unstable eigenvalues; the smallest value making all 8 stable; the best
+    (lowest max MRE) with its worst mode, for both."""
+    out = {"values": list(values), "per_equilibrium_mre": [{c: r["mre"] for c, r in row.items()} for row in points],
+           "n_unstable_unclear": int(sum(r["n_unstable_unclear"] for row in points for r in row.values()))}
+    for tag, metric, count, mode_key in (("", "mre", "n_unstable", "mode"),
+                                         ("_joint", "mre_joint", "n_unstable_joint", "mode_joint")):
+        mx = [_max(row, metric) for row in points]
+        mxf = [-np.inf if v is None else v for v in mx]
+        n_stable = [sum(r[count] == 0 for r in row.values()) for row in points]
+        stable_all = [v for v, n in zip(values, n_stable) if n == len(points[0])]
+        k = int(np.argmin(mxf))
+        out.update({f"max_mre{tag}": mx, f"n_stable{tag}": n_stable,
+                    f"n_unstable_eigs{tag}": [sum(r[count] for r in row.values()) for row in points],
+                    f"smallest_all_stable{tag}": (min(stable_all, key=abs) if stable_all else None),
+                    f"best{tag}": {"value": values[k], "max_mre": mx[k], "n_stable": n_stable[k],
+                                   "tau_s": (1.0 / mx[k]) if mx[k] and mx[k] > 0 else None,
+                                   "mode": modes.get(mode_key)}})
+    return out
 
 
-def report(results: list[dict]) -> str:
-    L = ["## Stretch reflexes (linear study)", "",
-         "Generated by `python -m handsim.paper.reflex`. Exact linearisation at the 8 equilibria, reflex "
-         f"e = g_l (s - r) + g_v ds/dt per muscle, delayed by an {N_LAGS}-stage lag chain; g_v = "
-         f"{VELOCITY_RATIO_S} s x g_l where velocity is used; filter reference T_ref = {T_REF_S} s. "
-         "Gains in excitation per optimal fibre length (g_l = 1: a 10 % fibre stretch adds 0.1 excitation). "
-         "The reflex is analysed in this linear form only; the core does not carry reflex states.", "",
-         "| model | reference | signal | delay (ms) | min over gains of max MRE (1/s) | at gain | most equilibria stable (at gain) | smallest gain, all 8 stable |",
-         "|---|---|---|---|---|---|---|---|"]
-    for res in results:
-        for key, rows in res["curves"].items():
-            ref, kind, d = key.split("|")
-            worst = [max(r.values()) for r in rows]
-            k = int(np.argmin(worst))
-            g0, _ = smallest_stabilising(res, key)
-            nst = [sum(v < 0 for v in r.values()) for r in rows]
-            b = int(np.argmax(nst))
-            L.append(f"| {res['model']} | {ref} | {kind} | {float(d) * 1e3:g} | {worst[k]:.2f} | {res['gains'][k]:g} | "
-                     f"{nst[b]}/{len(rows[b])}" + (f" ({res['gains'][b]:g})" if nst[b] else "") +
-                     f" | {'%g' % g0 if g0 else 'none'} |")
-    L += [""]
-    for res in results:
-        key = f"equilibrium|length+velocity|{DELAY_PHYSIOLOGICAL_S:g}"
-        g0, band = smallest_stabilising(res, key)
-        plain = max(res["plain_mre"].values())
-        if g0:
-            L.append(f"- {res['model']}: with a {DELAY_PHYSIOLOGICAL_S * 1e3:g} ms loop, length and velocity feedback "
-                     f"makes all 8 equilibria stable for g_l in [{band[0]:g}, {band[1]:g}] per L_CEopt "
-                     f"(plain max MRE {plain:.2f} 1/s).")
-        else:
-            worst = [max(r.values()) for r in res["curves"][key]]
-            k = int(np.argmin(worst))
-            L.append(f"- {res['model']}: with a {DELAY_PHYSIOLOGICAL_S * 1e3:g} ms loop no gain of the sweep makes all 8 "
-                     f"stable; the best, g_l = {res['gains'][k]:g}, leaves max MRE {worst[k]:.2f} 1/s "
-                     f"(tau {1 / worst[k] if worst[k] > 0 else float('inf'):.2f} s; plain {plain:.2f} 1/s).")
-    return "\n".join(L) + "\n"
+def linear_study(models, workers: int = 2, progress: bool = True) -> dict:
+    raw = _run_jobs(_linear_jobs(models), workers, progress, "reflex linear")
+    res = {}
+    for name in models:
+        m, points = _model(name)
+        with single_threaded_blas():
+            plain = {c: lin.eig_summary(lin.plain_system(m, x, u)[0]) for c, (x, u) in points.items()}
+        r = {"plain": {"max_mre": max(v["mre"] for v in plain.values()),
+                       "n_stable": sum(v["n_unstable"] == 0 for v in plain.values()),
+                       "per_equilibrium_mre": {c: v["mre"] for c, v in plain.items()}},
+             "gain": {}, "delay": {}, "combined": {}, "gravity_off": {}}
+        for ref in REFERENCES:
+            for kind in KINDS:
+                gains = FORCE_GAINS if kind == "force" else GAINS
+                for d in DELAYS_S:
+                    c = raw[("gain", name, ref, kind, d)]
+                    r["gain"][f"{ref}|{kind}|{d:g}"] = _curve_summary(c["points"], gains, c)
+                for g in DELAY_SWEEP_GAINS[kind]:
+                    c = raw[("delay", name, ref, kind, g)]
+                    r["delay"][f"{ref}|{kind}|{g:g}"] = _curve_summary(c["points"], DELAY_SWEEP_S, c)
+            for kind in (CRITICAL_KINDS if name in GRAVITY_OFF_MODELS else ()):
+                for d in CRITICAL_DELAYS_S:
+                    r["gravity_off"][f"{ref}|{kind}|{d:g}"] = raw[("gravity_off", name, ref, kind, d)]
+        for d in COMBINED["delay"]:
+            rows, settings, chunks = [], [], []
+            for gl in COMBINED["gain_length"]:
+                c = raw[("combined", name, d, gl)]
+                rows += c["points"]
+                chunks += [c] * len(c["points"])
+                settings += [lin.setting(gl, gv, gf, d, COMBINED["t_ref"])
+                             for gv in COMBINED["gain_velocity"] for gf in COMBINED["gain_force"]]
+            entry = {"settings": settings,
+                     "n_unstable_unclear": int(sum(r["n_unstable_unclear"] for row in rows for r in row.values()))}
+            for tag, metric, count, mode_key in (("", "mre", "n_unstable", "mode"),
+                                                 ("_joint", "mre_joint", "n_unstable_joint", "mode_joint")):
+                mx = [_max(row, metric) for row in rows]
+                k = int(np.argmin([-np.inf if v is None else v for v in mx]))
+                n_stable = [sum(v[count] == 0 for v in row.values()) for row in rows]
+                entry.update({f"max_mre{tag}": mx, f"n_stable{tag}": n_stable,
+                              f"best{tag}": {"setting": settings[k], "max_mre": mx[k],
+                                             "tau_s": (1 / mx[k]) if mx[k] and mx[k] > 0 else None,
+                                             "n_stable": n_stable[k],
+                                             # its chunk's best is the global best (same max MRE)
+                                             "mode": chunks[k].get(mode_key)}})
+            r["combined"][f"{d:g}"] = entry
+        with single_threaded_blas():
+            gm, gpoints = _model(name, gravity=False)
+            r["gravity_off_plain_mre"] = lin.eig_summary(lin.plain_system(gm, *gpoints["passive"])[0])["mre"]
+            # the extended model at zero gain: the plant's, the lags' and the filter's poles
+            r["gravity_off_zero_gain"] = lin.eig_summary(lin.closed_loop(gm, *gpoints["passive"], lin.setting(t_ref=1000.0)), gm)
+        res[name] = r
+    return res
 
 
-def plot(results: list[dict], path: Path) -> None:
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    fig, axes = plt.subplots(len(results), 2, figsize=(11, 4 * len(results)), squeeze=False)
-    for row, res in zip(axes, results):
-        for ax, kind in zip(row, ("length", "length+velocity")):
-            for d in DELAYS_S:
-                rows = res["curves"][f"equilibrium|{kind}|{d:g}"]
-                ax.semilogx(res["gains"], [max(r.values()) for r in rows], label=f"delay {d * 1e3:g} ms")
-            ax.axhline(0, color="k", lw=0.8)
-            ax.set_ylim(-20, 40)
-            ax.set_xlabel("g_l (excitation per L_CEopt)")
-            ax.set_ylabel("max MRE over the 8 equilibria (1/s)")
-            ax.set_title(f"{res['model']}: {kind} feedback")
-            ax.legend(fontsize=7)
-    fig.tight_layout()
-    from ..atomic_file import atomic_path
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=120, format="png")
-    plt.close(fig)
+def time_domain(models, linear: dict, workers: int = 2, progress: bool = True, h: float = td.H_FINE) -> dict:
+    """Pulses (each model: plain, the published-like setting, the best combined setting at
+    the physiological delay), the gravity-off pulses, the voluntary test (h fine and 3 ms)."""
+    jobs, settings_used = [], {}
+    for name in models:
+        best = linear[name]["combined"][f"{DELAY_PHYSIOLOGICAL_S:g}"]["best"]["setting"]
+        s = {"plain": None, "g_l 1, g_v 0.1 (published-like)": PUBLISHED_LIKE, "best of the combined grid": best}
+        settings_used[name] = s
+        jobs.append((("pulse", name), pulse_task, (name, s, h)))
+        jobs.append((("voluntary", name, h), voluntary_task, (name, h, True)))
+        jobs.append((("voluntary", name, H_PAPER), voluntary_task, (name, H_PAPER, False)))
+    g_settings = {"plain": None,
+                  "g_l 0.003": lin.setting(gain_length=0.003, delay=0.025, t_ref=1000.0),
+                  "g_l 0.1": lin.setting(gain_length=0.1, delay=0.025, t_ref=1000.0),
+                  "g_l 1, g_v 0.1 (published-like)": PUBLISHED_LIKE}
+    for name in models:
+        jobs.append((("gravity_off_pulse", name), gravity_off_pulse_task, (name, g_settings, h)))
+    raw = _run_jobs(jobs, workers, progress, "reflex time domain")
+    out = {"h_s": h, "pulse": {"force_N": td.PULSE_N, "duration_s": td.PULSE_S, "settle_s": td.SETTLE_S,
+                               "return_deg": td.RETURN_DEG, "tip": "index"},
+           "gravity_off_settings": g_settings, "models": {}}
+    for name in models:
+        out["models"][name] = {"pulse_settings": settings_used[name], "pulse": raw[("pulse", name)],
+                               "gravity_off_pulse": raw[("gravity_off_pulse", name)],
+                               "voluntary": raw[("voluntary", name, h)],
+                               "voluntary_paper_h": raw[("voluntary", name, H_PAPER)]}
+    return out
 
 
-def full_run(out: Path, models=("hand24", "hand37"), progress: bool = True) -> list[dict]:
-    with single_threaded_blas():
-        results = [study(n, progress) for n in models]
-    plot(results, Path(out) / "reflex_mre.png")
-    return results
+def _jsonable(o):
+    if isinstance(o, dict):
+        return {(k if isinstance(k, str) else str(k)): _jsonable(v) for k, v in o.items()}
+    if isinstance(o, (list, tuple)):
+        return [_jsonable(v) for v in o]
+    if isinstance(o, (np.floating, np.integer)):
+        return o.item()
+    if isinstance(o, np.ndarray):
+        return _jsonable(o.tolist())
+    return o
+
+
+def run(models=MODELS, workers: int = 2, progress: bool = True) -> dict:
+    t0 = time.perf_counter()
+    linear = linear_study(models, workers, progress)
+    t1 = time.perf_counter()
+    timed = time_domain(models, linear, workers, progress)
+    res = {"models": list(models), "kinds": list(KINDS), "delays_s": list(DELAYS_S), "references": REFERENCES,
+           "gains": list(GAINS), "force_gains": list(FORCE_GAINS), "velocity_ratio_s": VELOCITY_RATIO_S,
+           "delay_sweep_s": list(DELAY_SWEEP_S), "delay_sweep_gains": DELAY_SWEEP_GAINS, "combined": COMBINED,
+           "critical_delays_s": list(CRITICAL_DELAYS_S), "voluntary_settings": VOLUNTARY,
+           "linear": linear, "time_domain": timed,
+           "wall_s": {"linear": t1 - t0, "time_domain": time.perf_counter() - t1, "workers": workers}}
+    return _jsonable(res)
+
+
+def report(res: dict) -> str:
+    from .reflex_report import report as _report
+    return _report(res)
+
+
+def full_run(out: Path, progress: bool = True, quick: bool = False, workers: int = 2) -> dict:
+    """The study (hand24 only with quick) and its plots in `out`; returns the results."""
+    from .reflex_report import plots
+    res = run(QUICK_MODELS if quick else MODELS, workers, progress)
+    plots(res, Path(out))
+    return res
 
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", type=Path, default=Path("results/reflex"))
-    ap.add_argument("--models", nargs="+", default=["hand24", "hand37"])
-    ap.add_argument("--report-only", action="store_true", help="rewrite reflex.md from the existing reflex.json")
+    ap.add_argument("--models", nargs="+", default=None, help=f"default: {' '.join(MODELS)}")
+    ap.add_argument("--quick", action="store_true", help=f"only {', '.join(QUICK_MODELS)}")
+    ap.add_argument("--workers", type=int, default=2, help="worker processes (1: in this process)")
+    ap.add_argument("--no-progress", action="store_true")
+    ap.add_argument("--report-only", action="store_true",
+                    help="rewrite reflex.md and the plots from the existing reflex.json")
     args = ap.parse_args(argv)
+    if args.workers < 1:
+        ap.error("--workers must be >= 1")
     args.out.mkdir(parents=True, exist_ok=True)
+    from .reflex_report import plots
     if args.report_only:
-        results = json.loads((args.out / "reflex.json").read_text())
+        res = json.loads((args.out / "reflex.json").read_text())
+        plots(res, args.out)
     else:
-        results = full_run(args.out, args.models)
-        write_text(args.out / "reflex.json", json.dumps(results, indent=1))
-    write_text(args.out / "reflex.md", report(results))
-    print(report(results))
+        models = args.models or (QUICK_MODELS if args.quick else MODELS)
+        res = run(models, args.workers, not args.no_progress)
+        write_text(args.out / "reflex.json", json.dumps(res, indent=1))
+        plots(res, args.out)
+    text = report(res)
+    write_text(args.out / "reflex.md", text)
+    print(text)
     return 0
 
 

@@ -484,9 +484,8 @@ def stabilisers_section(res: dict) -> str:
     from . import reflex, stabilisers
     text = stabilisers.report(res["stabilisers"]).replace("## Passive", "## 9. Passive", 1)
     text += "\n![MRE per equilibrium and variant](stabilisers_mre.png)\n\n"
-    if "reflex" in res:
+    if "reflex" in res:     # its figures are linked by the section itself
         text += reflex.report(res["reflex"]).replace("## Stretch", "## 10. Stretch", 1)
-        text += "\n![MRE against reflex gain and delay](reflex_mre.png)\n"
     return text
 
 

@@ -206,7 +206,7 @@ def run(out: str | Path, quick: bool = False, model_name: str = "hand24", postur
                 from . import reflex as reflex_study
                 from . import stabilisers as stab_study
                 res["stabilisers"] = stab_study.full_run(tmp, quick=quick, progress=progress)
-                res["reflex"] = reflex_study.full_run(tmp, progress=progress)
+                res["reflex"] = reflex_study.full_run(tmp, progress=progress, quick=quick)
         res["durations_s"]["total"] = time.perf_counter() - t_start
         _write_outputs(res, tmp)
         _swap_into_place(tmp, out)
