@@ -145,6 +145,8 @@ def gravity_off_task(name: str, kind: str, delay: float, t_ref: float) -> dict:
             if g_c is not None:
                 mode = lin.worst_mode(m, lin.closed_loop(m, x, u, kind_setting(kind, g_c * 1.002, delay, t_ref)),
                                       joint_only=joint)
+            if mode:               # a muscle's own loop: is its tendon slack at the start?
+                mode["tendon_force_N"] = float(m.muscle_forces(x)[m.muscle_names.index(mode["muscle"])])
             out[key] = {"critical_gain": g_c, "mode": mode,
                         "stable_at_range_end": g_c is None and (summary(hi)[metric] or -np.inf) <= 0}
         return out
@@ -319,10 +321,13 @@ def time_domain(models, linear: dict, workers: int = 2, progress: bool = True, h
                   "g_l 1, g_v 0.1 (published-like)": PUBLISHED_LIKE}
     for name in models:
         jobs.append((("gravity_off_pulse", name), gravity_off_pulse_task, (name, g_settings, h)))
+    # the step-size check: the gravity-off pulses again at h / 2
+    jobs.append((("gravity_off_pulse_half", models[0]), gravity_off_pulse_task, (models[0], g_settings, h / 2)))
     raw = _run_jobs(jobs, workers, progress, "reflex time domain")
     out = {"h_s": h, "pulse": {"force_N": td.PULSE_N, "duration_s": td.PULSE_S, "settle_s": td.SETTLE_S,
                                "return_deg": td.RETURN_DEG, "tip": "index"},
-           "gravity_off_settings": g_settings, "models": {}}
+           "gravity_off_settings": g_settings, "models": {},
+           "step_check": {"model": models[0], "h_s": h / 2, "pulse": raw[("gravity_off_pulse_half", models[0])]}}
     for name in models:
         out["models"][name] = {"pulse_settings": settings_used[name], "pulse": raw[("pulse", name)],
                                "gravity_off_pulse": raw[("gravity_off_pulse", name)],

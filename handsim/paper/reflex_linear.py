@@ -95,6 +95,7 @@ def joint_shares(model: Model, V) -> np.ndarray:
 
 
 JOINT_SHARE_MIN = 0.01     # a mode with at least this joint share counts as a mode of the hand
+UNCLEAR_SHARE = (1e-3, 0.1)
 
 
 def eig_summary(A, model: Model | None = None) -> dict:
@@ -115,9 +116,9 @@ def eig_summary(A, model: Model | None = None) -> dict:
             "mre_joint": float(w[kj].real) if kj is not None else None,
             "im_joint": float(abs(w[kj].imag)) if kj is not None else None,
             "n_unstable_joint": int(((w.real > UNSTABLE_TOL) & joint).sum()),
-            # unstable modes whose class the threshold decides (share within 30x of it either way)
-            "n_unstable_unclear": int(((w.real > UNSTABLE_TOL) & (sh >= JOINT_SHARE_MIN / 30)
-                                       & (sh < JOINT_SHARE_MIN * 30)).sum())}
+            # unstable modes in the sparse middle of the share's range, where the class is the threshold's choice
+            "n_unstable_unclear": int(((w.real > UNSTABLE_TOL) & (sh >= UNCLEAR_SHARE[0])
+                                       & (sh < UNCLEAR_SHARE[1])).sum())}
 
 
 def worst_mode(model: Model, A, joint_only: bool = False) -> dict | None:
@@ -133,8 +134,12 @@ def worst_mode(model: Model, A, joint_only: bool = False) -> dict | None:
         share = float(joint_shares(model, V[:, [k]])[0])
         if joint_only and share < JOINT_SHARE_MIN:
             continue
+        vs = np.abs(V[2 * model.nq:2 * model.nq + model.nmus, k])
+        i = int(np.argmax(vs))
         return {"re": m["re"], "im": abs(m["im"]), "freq_hz": abs(m["im"]) / (2 * np.pi), "joint_share": share,
-                "dominant_dofs": m["dominant_dofs"], "group": m["group"]}
+                "dominant_dofs": m["dominant_dofs"], "group": m["group"],
+                # the muscle whose fibre length carries most of the mode, and its part of the fibre-length norm
+                "muscle": model.muscle_names[i], "muscle_share": float(vs[i] ** 2 / max(float((vs ** 2).sum()), 1e-300))}
     return None
 
 

@@ -87,11 +87,13 @@ def linear_tables(res: dict) -> list[str]:
                 for tag, what in METRICS:
                     b = c[f"best{tag}"]
                     m = b["mode"] or {}
+                    n_eigs = c[f"n_unstable_eigs{tag}"][c["values"].index(b["value"])]
                     rows.append([name, ref, kind, "all" if not tag else "hand", f"{b['value']:g}", _f(b["max_mre"]),
-                                 _f(b["tau_s"], ".3f"), m.get("cell", "-"), _f(m.get("freq_hz"), ".1f"),
+                                 _f(b["tau_s"], ".3f"), str(n_eigs), m.get("cell", "-"), _f(m.get("freq_hz"), ".1f"),
                                  _f(m.get("joint_share"), ".1e"), _dofs(m)])
-    L += _table(["model", "reference", "feedback", "modes", "best gain", "max MRE (1/s)", "tau (s)", "worst equilibrium",
-                 "frequency (Hz)", "joint share", "dominant DoFs"], rows)
+    L += _table(["model", "reference", "feedback", "modes", "best gain", "max MRE (1/s)", "tau (s)",
+                 "unstable eigenvalues (8 equilibria)", "worst equilibrium", "frequency (Hz)", "joint share",
+                 "dominant DoFs"], rows)
     return L
 
 
@@ -207,6 +209,13 @@ def pulse_tables(res: dict) -> list[str]:
                          _f(v["return_time_s"], ".3f"), _f(v["peak_deg"], ".2f"), _f(v["final_deg"], ".2f")])
     L += _table(["model", "setting", "parameters", "returned", "return time (s)", "largest excursion (deg)",
                  "final (deg)"], rows)
+    sc = t.get("step_check")
+    if sc:
+        base = t["models"][sc["model"]]["gravity_off_pulse"]
+        same = sum(base[k]["returned"] == v["returned"] for k, v in sc["pulse"].items())
+        dpk = max(abs((base[k]["peak_deg"] or 0) - (v["peak_deg"] or 0)) for k, v in sc["pulse"].items())
+        L += [f"Step-size check: these pulses of {sc['model']} again at h = {sc['h_s'] * 1e3:g} ms: the same class for "
+              f"{same} of {len(sc['pulse'])}, the largest excursion within {dpk:.1f} deg.", ""]
     return L
 
 
@@ -266,6 +275,22 @@ def findings(res: dict) -> list[str]:
             out.append(f"  With an unphysiological 1 ms loop: {_f(c1['best']['max_mre'])} 1/s over all modes "
                        f"({_setting_short(c1['best']['setting'])}), {_f(c1['best_joint']['max_mre'])} 1/s over the "
                        f"hand's ({_setting_short(c1['best_joint']['setting'])}).")
+    # the published (leg-model) gains, in this study's units
+    for name in res["models"]:
+        g = lin[name]["gain"]
+        parts = []
+        for key, label, value in (("fixed|length|0.025", "g_l", 1.0), ("fixed|length+velocity|0.025", "g_l", 1.0),
+                                  ("fixed|force|0.025", "g_f", -1.0)):
+            c = g.get(key)
+            if c and value in c["values"]:
+                k = c["values"].index(value)
+                kind = key.split("|")[1]
+                parts.append(f"{kind} {label} {value:g}{' (g_v 0.1 s)' if kind == 'length+velocity' else ''}: "
+                             f"{_f(c['max_mre'][k])} 1/s, the hand's modes {_f(c['max_mre_joint'][k])}")
+        if parts:
+            out.append(f"- {name} at the published leg-model gains (~1 per l_opt; ~1 per F_max excitatory), 25 ms, fixed "
+                       f"reference, max MRE over the 8 equilibria (plain {lin[name]['plain']['max_mre']:.2f}): "
+                       + "; ".join(parts) + ".")
     # what the large MREs at high gain are
     for name in res["models"][:1]:
         c = lin[name]["gain"].get("fixed|length+velocity|0.025")
@@ -274,10 +299,10 @@ def findings(res: dict) -> list[str]:
             out.append(f"- At high gain the fastest instabilities are inside the muscles, not of the hand: {name} with "
                        f"g_l {c['values'][k]:g}, g_v {0.1 * c['values'][k]:g} s at 25 ms has max MRE "
                        f"{_f(c['max_mre'][k])} 1/s over all modes but {_f(c['max_mre_joint'][k])} 1/s over the hand's: "
-                       "each muscle's own loop (fibre length -> reflex -> activation -> fibre force against the "
-                       "tendon) oscillates at 20-60 Hz with the joints almost still (joint share 1e-16 to 1e-4). "
-                       "Their rate is largest where a muscle is inactive (a = 0: the Hill fibre's damping a f_L "
-                       "f_V' vanishes, so a small activation moves the fibre fast).")
+                       "the muscles' own loops (fibre length -> reflex -> activation -> fibre force against the "
+                       "tendon) oscillate with the joints almost still. A muscle at zero activation is the extreme "
+                       "case: its fibre's damping a f_L f_V' vanishes, so a small reflex activation moves the fibre "
+                       "fast (the linearisation's rate there is not bounded by the fibre's maximum velocity).")
     for name in res["models"]:
         go = lin[name]["gravity_off"]
         g25 = go.get("fixed|length|0.025")
@@ -285,20 +310,28 @@ def findings(res: dict) -> list[str]:
             continue
         a, j = g25["any"], g25["joint"]
         ma, mj = a["mode"] or {}, j["mode"] or {}
+        tendon = (f": {ma['muscle']}'s own loop, {100 * ma['muscle_share']:.0f} % of the mode's fibre-length part, "
+                  f"its tendon force {ma['tendon_force_N']:.1e} N at the start" if ma.get("muscle") and
+                  "tendon_force_N" in ma else "")
         out.append(f"- Gravity off ({name}, stable plain, MRE {lin[name]['gravity_off_plain_mre']:.2f} 1/s): length "
                    f"feedback with a 25 ms loop makes a mode unstable from g_l {_f(a['critical_gain'], '.3g')}"
-                   f" ({_f(ma.get('freq_hz'), '.1f')} Hz, joint share {_f(ma.get('joint_share'), '.1e')}) and a mode of "
+                   f" ({_f(ma.get('freq_hz'), '.1f')} Hz, joint share {_f(ma.get('joint_share'), '.1e')}{tendon}) "
+                   "and a mode of "
                    f"the hand from g_l {_f(j['critical_gain'], '.3g')} "
                    f"({_f(mj.get('freq_hz'), '.1f')} Hz, {_dofs(mj)}).")
     return out
 
 
 def _unclear(res: dict) -> str:
-    n = sum(c.get("n_unstable_unclear", 0) for name in res["models"] for part in ("gain", "delay")
-            for c in res["linear"][name][part].values())
-    n += sum(c.get("n_unstable_unclear", 0) for name in res["models"] for c in res["linear"][name]["combined"].values())
-    return (f"{n} unstable eigenvalues over all the sweeps' evaluations have a share within 30x of the threshold "
-            "(3e-4 to 0.3), where the class is the threshold's choice.")
+    lr = res["linear"]
+    curves = [c for name in res["models"] for part in ("gain", "delay") for c in lr[name][part].values()]
+    n = sum(c.get("n_unstable_unclear", 0) for c in curves)
+    n += sum(c.get("n_unstable_unclear", 0) for name in res["models"] for c in lr[name]["combined"].values())
+    total = sum(sum(c["n_unstable_eigs"]) for c in curves)
+    joint = sum(sum(c["n_unstable_eigs_joint"]) for c in curves)
+    return (f"over the gain and delay sweeps {total} unstable eigenvalues were counted, {joint} of them the hand's; "
+            f"{n} (with the combined grid) lie in the sparse middle of the share's range, 1e-3 to 0.1, where the "
+            "class is the threshold's choice.")
 
 
 def report(res: dict) -> str:
@@ -316,8 +349,9 @@ def report(res: dict) -> str:
          "gain, so a stable loop with t_ref 1000 s has MRE ~ -0.001 1/s). The linearisation lets a reflex inhibit a "
          "muscle at u = 0 (min-effort equilibria), which the saturation does not: it overstates the reflex there. "
          "Each unstable eigenvalue is also classed by its eigenvector's joint share |v_q| / |(v_q, v_s)| (angles in "
-         "rad, fibre lengths in optimal lengths): the hand's modes have 0.1-1, the muscles' internal reflex loops "
-         "1e-16 to 1e-4, so MRE is given over all modes and over the hand's modes (share >= 0.01); "
+         "rad, fibre lengths in optimal lengths): the plain model's modes have shares near 1, a muscle's own reflex "
+         "loop (its fibre, tendon and reflex with the joints almost still) below 1e-3, so MRE is given over all modes "
+         "and over the hand's modes (share >= 0.01); "
          f"{_unclear(res)}",
          "", *findings(res), "", PUBLISHED, ""]
     L += ["### Gain sweeps", "", *linear_tables(res), *combined_table(res), "### Loop delay", "", *delay_table(res),
