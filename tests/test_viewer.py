@@ -742,6 +742,7 @@ class StubFmu:
     t = fail_at on (as the FMU does, it stays at the last good point)."""
 
     dof_names, muscle_names, tips, solver_h = ("a",), ("M1", "M2"), ("index",), 0.001
+    has_reflex = False           # an FMU built before the reflex.* parameters
 
     def __init__(self, fail_at=float("inf")):
         self.time, self.fail_at, self.closed = 0.0, fail_at, False
