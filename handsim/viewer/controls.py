@@ -308,9 +308,9 @@ class ModelPanel:
                 self.reflex_sliders[name] = h
             self.reflex_status = gui.add_markdown("Reflex: off")
             gui.add_markdown(f"*Switched on with every gain 0, the reflex starts with {preset} (a preset: the "
-                             "sliders show it). Changes take effect at the next step (the FMU's tunable "
-                             "reflex.* parameters); the stability readout is the model's without the reflex.*"
-                             if supported else "*No stretch reflex here: this FMU has no reflex.* parameters "
+                             "sliders show it). Changes take effect at the next step (the FMU's tunable `"
+                             "reflex.*` parameters); the stability readout is the model's without the reflex.*"
+                             if supported else "*No stretch reflex here: this FMU has no `reflex.*` parameters "
                              "(built before them: rebuild it).*")
         self.reflex_on.on_update(self._reflex_handler)
 
