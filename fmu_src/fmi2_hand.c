@@ -639,17 +639,7 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
             f->force_valid = 0;
             if (!past_initialization(v->mode)) v->start_valid = 0;   /* the start balances other forces */
             break;
-        case V_REFLEX: {
-            /* switched on: the reflex states start from this state (nothing in transit, the
-             * references at the fibres' lengths and forces now); before the start state
-             * exists, its computation starts them */
-            int was_on = hs_reflex_active(&f->d);
-            v->reflex[k] = x;
-            hs_set_reflex(&f->d, k, x);
-            if (!was_on && hs_reflex_active(&f->d) && (past_initialization(v->mode) || v->start_valid))
-                hs_reflex_init(f->m, &f->d, v->x, v->x);   /* a valid state: it cannot fail */
-            break;
-        }
+        case V_REFLEX: hs_fmu_set_reflex(f->m, &f->d, v, k, x, past_initialization(v->mode) || v->start_valid); break;
         default: break;
         }
     }

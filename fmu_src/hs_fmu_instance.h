@@ -94,6 +94,19 @@ static inline int valid_solver_step(const double *h, size_t n) {
     return n == 1 && h[0] >= HS_FMU_MIN_SOLVER_H && h[0] <= HS_FMU_MAX_SOLVER_H;
 }
 
+/* Set reflex parameter k (checked already) in the fields and the core.  Switched on (from
+ * every gain 0), the reflex states start from the state now (nothing in transit, the
+ * references at the fibres' lengths and forces) if there is one (have_state); otherwise the
+ * start state's computation starts them. */
+static inline void hs_fmu_set_reflex(const hs_model *m, hs_data *d, hs_fmu_vars *v, int k, double x,
+                                     int have_state) {
+    int was_on = hs_reflex_active(d);
+    v->reflex[k] = x;
+    hs_set_reflex(d, k, x);
+    if (!was_on && hs_reflex_active(d) && have_state)
+        hs_reflex_init(m, d, v->x, v->x);   /* a valid state: it cannot fail */
+}
+
 /* Serialized size of the fields. */
 #define HS_SIZE_INT(name, check) + 4
 #define HS_SIZE_REAL(name, check) + 8
