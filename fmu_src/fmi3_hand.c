@@ -339,11 +339,7 @@ static fmi3Status ensure_tips(hs_fmu3 *f, const char *fn) {
 
 /* The excitations the muscles receive now: the commands, or with the reflex on sat(u + z). */
 static fmi3Status ensure_ueff(hs_fmu3 *f, const char *fn) {
-    if (!hs_reflex_active(&f->d)) {
-        memcpy(f->ueff, f->v.u, sizeof f->ueff);
-        return fmi3OK;
-    }
-    int rc = hs_reflex_excitation(f->m, &f->d, f->v.x, f->v.u, f->ueff);
+    int rc = hs_fmu_effective_excitations(f->m, &f->d, &f->v, f->ueff);
     if (rc) return refuse(f, "%s: the effective excitations are unavailable at this state: %s (code %d)", fn,
                           hs_error_string(rc), rc);
     return fmi3OK;

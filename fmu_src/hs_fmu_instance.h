@@ -107,6 +107,17 @@ static inline void hs_fmu_set_reflex(const hs_model *m, hs_data *d, hs_fmu_vars 
         hs_reflex_init(m, d, v->x, v->x);   /* a valid state: it cannot fail */
 }
 
+/* What each muscle receives now (HS_FMU_NMUS values): the commands, or with the reflex on
+ * sat(u + z) (hs_reflex_excitation).  Returns the core's code. */
+static inline int hs_fmu_effective_excitations(const hs_model *m, const hs_data *d, const hs_fmu_vars *v,
+                                               double *u_eff) {
+    if (!hs_reflex_active(d)) {
+        memcpy(u_eff, v->u, sizeof v->u);
+        return HS_OK;
+    }
+    return hs_reflex_excitation(m, d, v->x, v->u, u_eff);
+}
+
 /* Serialized size of the fields. */
 #define HS_SIZE_INT(name, check) + 4
 #define HS_SIZE_REAL(name, check) + 8
