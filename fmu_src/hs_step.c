@@ -59,10 +59,7 @@ static int state_plausible(const hs_model *m, const double *x) {
 /* The reflexes' states: a lag state is an excitation, a reference a fibre length or a
  * force in F_max; beyond these no hand goes. */
 static int reflex_plausible(const hs_model *m, const double *xr) {
-    int nm = m->nmus;
-    if (!hs_all_finite(xr, (HS_REFLEX_STAGES + 2) * nm)) return 0;
-    for (int k = 0; k < HS_REFLEX_STAGES * nm; k++) if (fabs(xr[k]) > 1e3) return 0;
-    for (int i = 0; i < 2 * nm; i++) if (fabs(xr[HS_REFLEX_STAGES * nm + i]) > 1e3) return 0;
+    for (int k = 0; k < (HS_REFLEX_STAGES + 2) * m->nmus; k++) if (!(fabs(xr[k]) <= 1e3)) return 0;   /* NaN too */
     return 1;
 }
 
@@ -72,8 +69,8 @@ static int reflex_plausible(const hs_model *m, const double *xr) {
  * F d2L/dq2 + (dF/de + C2 g_L / D) ma ma^T to K (its moment's derivative and its
  * eliminated contraction row, C2 = dF/de l_ceopt) and -ma C2 (r4 - g_a da) / D to rhs.
  * Only the entries K can hold are written: row j's columns [0, nborder) and
- * [row_lo, row_hi) (all of them for the dense solve). */
-/* With the reflexes, da is affine in the muscle's own ds and p = ma . dq: da = da[i] +
+ * [row_lo, row_hi) (all of them for the dense solve).
+ * With the reflexes, da is affine in the muscle's own ds and p = ma . dq: da = da[i] +
  * rB[i] ds + rC[i] p (rB, rC NULL without them); its contraction row becomes
  * (D + g_a rB) ds = r4 - g_a da + (g_L - g_a rC) p, with gL[i] = g_L - g_a rC. */
 static int assemble(const hs_model *m, hs_data *d, const double *x, const double *xdot,
@@ -135,8 +132,8 @@ static int assemble(const hs_model *m, hs_data *d, const double *x, const double
  * Stage k: dz_k = kappa (z_{k-1} + dz_{k-1} - z_k), stage 0 with the sensed signal Y at
  * the linearised new state (its velocity ds/h); the references dr = rho (target + dtarget
  * - r); da = (act + d_du du_eff) / (1/h - d_da) with du_eff = sat(u1 + z) - sat(u0 + z) +
- * sat' dz.  reflex_chain returns da's (A, B, C) with given ds, p = 0 when solve = 0;
- * with solve = 1 and the actual ds, p, it writes every increment into dxr. */
+ * sat' dz.  reflex_setup evaluates what the muscle's rows need at the step's start;
+ * reflex_chain gives da's coefficients before the solve and every increment after it. */
 typedef struct {
     double kappa, rho, yF, yF_s, yF_p, act, d_du, d_da, dsat, sat_slope;
 } reflex_lin;
@@ -153,16 +150,14 @@ static void reflex_setup(const hs_model *m, const hs_data *d, const double *x, c
     L->yF = md->force / fm;
     L->yF_s = -md->dF_de * mu->l_ceopt / fm;
     L->yF_p = -md->dF_de / fm;
-    double zl = xr[(N - 1) * nm + i], s0, s1;
+    double zl = xr[(N - 1) * nm + i];
     double ue = hs_reflex_saturate(u0[i] + zl, &L->sat_slope);
-    s0 = ue;
-    s1 = hs_reflex_saturate(u1[i] + zl, NULL);
-    L->dsat = s1 - s0;
+    L->dsat = hs_reflex_saturate(u1[i] + zl, NULL) - ue;
     L->act = hs_activation_rate(mu, ue, x[2 * nq + nm + i], &L->d_da, &L->d_du);
 }
 
-/* da = A + B ds + C p (solve = 0: returns A, B, C); solve = 1: the increments of muscle
- * i's reflex states into dxr and da into *da_out for the actual ds, p. */
+/* dxr NULL: da = A + B ds + C p, its coefficients into A, B, C; otherwise, for the actual
+ * ds and p, the increments of muscle i's reflex states into dxr and da into *da_out. */
 static void reflex_chain(const hs_model *m, const hs_data *d, const double *x, const double *xr,
                          double h, int i, const reflex_lin *L, double ds, double p, double *A,
                          double *B, double *C, double *dxr, double *da_out) {

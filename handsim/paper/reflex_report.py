@@ -89,12 +89,16 @@ def linear_tables(res: dict) -> list[str]:
                     m = b["mode"] or {}
                     n_eigs = c[f"n_unstable_eigs{tag}"][c["values"].index(b["value"])]
                     rows.append([name, ref, kind, "all" if not tag else "hand", f"{b['value']:g}", _f(b["max_mre"]),
-                                 _f(b["tau_s"], ".3f"), str(n_eigs), m.get("cell", "-"), _f(m.get("freq_hz"), ".1f"),
-                                 _f(m.get("joint_share"), ".1e"), _dofs(m)])
+                                 _f(b["tau_s"], ".3f"), str(n_eigs), *_mode_cells(m)])
     L += _table(["model", "reference", "feedback", "modes", "best gain", "max MRE (1/s)", "tau (s)",
                  "unstable eigenvalues (8 equilibria)", "worst equilibrium", "frequency (Hz)", "joint share",
                  "dominant DoFs"], rows)
     return L
+
+
+def _mode_cells(m: dict) -> list[str]:
+    """The worst mode's columns: equilibrium, frequency, joint share, dominant DoFs."""
+    return [m.get("cell", "-"), _f(m.get("freq_hz"), ".1f"), _f(m.get("joint_share"), ".1e"), _dofs(m)]
 
 
 def _setting_short(s) -> str:
@@ -115,8 +119,7 @@ def combined_table(res: dict) -> list[str]:
                 m = b["mode"] or {}
                 rows.append([name, f"{d * 1e3:g}", "all" if not tag else "hand", _setting_short(b["setting"]),
                              _f(b["max_mre"]), _f(b["tau_s"], ".3f"), f"{b['n_stable']}/8",
-                             f"{max(v[f'n_stable{tag}'])}/8", m.get("cell", "-"), _f(m.get("freq_hz"), ".1f"),
-                             _f(m.get("joint_share"), ".1e"), _dofs(m)])
+                             f"{max(v[f'n_stable{tag}'])}/8", *_mode_cells(m)])
     L += _table(["model", "delay (ms)", "modes", "best setting", "max MRE (1/s)", "tau (s)", "stable at best",
                  "most stable on the grid", "worst equilibrium", "frequency (Hz)", "joint share", "dominant DoFs"], rows)
     return L
