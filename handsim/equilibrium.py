@@ -36,13 +36,14 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from scipy.optimize import least_squares, linprog, minimize
+from scipy.optimize import minimize
 
+from .kkt import KKTResult, solve_kkt
 from .layout import BUILD_DIR
 from .model import CoreError, Model
 
 EFFORTS = ("min", "max")
-SOLVER_VERSION = 3            # part of the cache key: a changed solver recomputes
+SOLVER_VERSION = 4            # part of the cache key: a changed solver recomputes
 RESIDUAL_TOL = 1e-8           # an equilibrium's max |f(x, 0, u)| must not exceed this
 LIMIT_MARGIN = 0.05           # rad a joint may pass its range end (k2 = 500 N m/rad^2 gives
                               # 1.25 N m there, more than any finger's muscles)
@@ -108,6 +109,8 @@ class Equilibrium:
     status: str                  # the optimiser's messages, both phases
     success: bool                # residual <= RESIDUAL_TOL
     target: np.ndarray | None = None   # the target joint angles (rad)
+    kkt: dict | None = None      # the effort phase's KKT point: residual, active set, reduced
+                                 # Hessian's least eigenvalue (> 0: strict), Newton matrix's condition
 
     @property
     def q(self) -> np.ndarray:
@@ -126,14 +129,14 @@ class Equilibrium:
         return {"posture": self.posture, "effort": self.effort, "x": self.x.tolist(), "u": self.u.tolist(),
                 "residual": self.residual, "posture_error_deg": self.posture_error_deg,
                 "effort_value": self.effort_value, "status": self.status, "success": self.success,
-                "target": None if self.target is None else self.target.tolist()}
+                "target": None if self.target is None else self.target.tolist(), "kkt": self.kkt}
 
     @classmethod
     def from_dict(cls, d: dict) -> "Equilibrium":
         return cls(posture=d["posture"], effort=d["effort"], x=np.array(d["x"], float), u=np.array(d["u"], float),
                    residual=float(d["residual"]), posture_error_deg=dict(d["posture_error_deg"]),
                    effort_value=float(d["effort_value"]), status=d["status"], success=bool(d["success"]),
-                   target=None if d.get("target") is None else np.array(d["target"], float))
+                   target=None if d.get("target") is None else np.array(d["target"], float), kkt=d.get("kkt"))
 
 
 def posture_names(model: Model) -> list[str]:
@@ -260,108 +263,249 @@ class _Problem:
     def clip(self, z):
         return np.clip(z, self.lo, self.hi)
 
-
-def _penalty_solve(p: _Problem, z, maxiter: int):
-    """Penalty continuation from z: least squares on the posture error plus
-    (rho |tau|)^2 for rho = 10 ... 1e6 (bounded trust-region reflective)."""
-    nq, nm = p.nq, p.nm
-    sw, sreg = np.sqrt(p.w), np.sqrt(_REG)
-    z = np.clip(z, p.lo + 1e-9 * (p.hi - p.lo), p.hi - 1e-9 * (p.hi - p.lo))
-    sol = None
-    for rho in (1e1, 1e2, 1e3, 1e4, 1e5, 1e6):
-        def resid(zz, rho=rho):
-            return np.concatenate([sw * (zz[:nq] - p.target), rho * p.tau(zz), sreg * zz[nq:]])
-
-        def jac(zz, rho=rho):
-            J = np.zeros((nq + nq + nm, nq + nm))
-            J[:nq, :nq] = np.diag(sw)
-            J[nq:2 * nq] = rho * p.tau_jac(zz)
-            J[2 * nq:, nq:] = sreg * np.eye(nm)
-            return J
-
-        sol = least_squares(resid, z, jac=jac, bounds=(p.lo, p.hi), method="trf", x_scale="jac",
-                            xtol=1e-12, ftol=1e-12, gtol=1e-12, max_nfev=maxiter)
-        z = sol.x
-    return z, str(sol.message)
+    def refine(self, z, weight, weighted_target) -> KKTResult:
+        """KKT point of min sum weight (z - target)^2 (weight < 0: maximise) s.t. tau = 0
+        and the bounds, from z (:func:`handsim.kkt.solve_kkt`)."""
+        return solve_kkt(self.tau, self.tau_jac, 2.0 * weight, -2.0 * weighted_target, z, self.lo, self.hi)
 
 
 _REG = 1e-6     # a small pull of u to zero: defines u where the posture does not
-_STARTS = ((0.0, 0.05), (0.0, 0.3), (1.0, 0.15))   # (angle perturbation scale, initial u)
+
+
+def _blocks(p: _Problem, z) -> list:
+    """The balance's block structure, read from the exact zeros of dtau/du at z: the
+    hub DoFs (rows that most muscles cross: the wrist) and groups of the other DoFs that
+    share muscles (a digit each). [(hub dofs, muscles that act only on the hub), (dofs,
+    muscles), ...]. A digit's rows depend only on the hub's angles and its own angles
+    and muscles, so with the hub held each digit is a separate small problem."""
+    _, _, du, _, _ = p.bal.evaluate(z)
+    acts = du != 0.0
+    hub = [i for i in range(p.nq) if acts[i].sum() > p.nm / 2]
+    rest = [i for i in range(p.nq) if i not in hub]
+    groups, placed = [], set()
+    for i in rest:
+        if i in placed:
+            continue
+        group, todo = set(), [i]
+        while todo:
+            k = todo.pop()
+            if k in group:
+                continue
+            group.add(k)
+            todo += [j for j in rest if j not in group and np.any(acts[j] & acts[k])]
+        placed |= group
+        dofs = sorted(group)
+        groups.append((dofs, [int(j) for j in np.flatnonzero(acts[dofs].any(axis=0))]))
+    own = {j for _, mus in groups for j in mus}
+    return [(hub, [j for j in range(p.nm) if j not in own])] + groups
+
+
+def _block_starts(target_b, nu):
+    """Fixed starts for one block: the target and two patterns of +-10 and 20 deg, each
+    with low, moderate and high excitations. A digit's best posture has several rivals
+    (local minima that hold another joint at its limit), so a handful of starts per
+    digit (cheap: 4 angles, 3-7 muscles) finds it where one start on the whole hand
+    does not."""
+    k = np.arange(len(target_b))
+    patterns = (0.0 * k, np.radians(10.0) * np.cos(2.4 * k), -np.radians(10.0) * np.cos(2.4 * k),
+                np.radians(20.0) * np.cos(1.3 * k + 0.5))
+    return [np.concatenate([target_b + dq, np.full(nu, u0)]) for dq in patterns for u0 in (0.02, 0.15, 0.4)]
+
+
+def _solve_block(p: _Problem, z, dofs, mus, weight, wtarget, maxiter, starts):
+    """The block's closest equilibrium with everything else held at z: SLSQP from each
+    fixed start, each result refined to its KKT point; the best by objective on a grid
+    far coarser than round-off (ties: the earlier start). Returns (z_block, cols, note)."""
+    nq = p.nq
+    cols = np.array(list(dofs) + [nq + j for j in mus], dtype=int)
+    rows = np.array(dofs, dtype=int)
+    lo, hi = p.lo[cols], p.hi[cols]
+    D, tgt = weight[cols], wtarget[cols]
+
+    def full(zb):
+        y = z.copy()
+        y[cols] = zb
+        return y
+
+    def con(zb):
+        return p.tau(full(zb))[rows]
+
+    def jac(zb):
+        return p.tau_jac(full(zb))[np.ix_(rows, cols)]
+
+    def obj(zb):
+        return float(np.sum(D * zb * zb - 2.0 * tgt * zb))
+
+    def grad(zb):
+        return 2.0 * (D * zb - tgt)
+
+    best, best_key, found = None, None, 0
+    for z0 in starts:
+        try:
+            r = minimize(obj, np.clip(z0, lo, hi), jac=grad, bounds=list(zip(lo, hi)), method="SLSQP",
+                         constraints=[{"type": "eq", "fun": con, "jac": jac}],
+                         options={"maxiter": maxiter, "ftol": 1e-14})
+            k = solve_kkt(con, jac, 2.0 * D, -2.0 * tgt, np.clip(r.x, lo, hi), lo, hi)
+        except CoreError:                 # the core refused a trial point: try the next start
+            continue
+        if not k.converged:
+            continue
+        key = round(obj(k.z), 12)
+        if best_key is None or key < best_key:
+            best, best_key, found = k.z, key, 1
+        elif key == best_key:
+            found += 1
+    if best is None:
+        return z[cols], cols, "no start converged"
+    return best, cols, f"best of {len(starts)} starts (reached by {found})"
 
 
 def _phase_posture(p: _Problem, maxiter: int):
-    """The equilibrium closest to the target: penalty continuation from a few fixed
-    starts (the target with low and moderate excitations, and the target perturbed by a
-    fixed pattern of a few degrees), keeping the best feasible result."""
+    """The equilibrium closest to the target (posture error plus _REG |u|^2), block by
+    block: each digit with the hub (wrist) at its target angles, then the hub with the
+    digits held, then a Newton solve of the whole problem's KKT conditions from the
+    assembled point (it moves the wrist off its target where the wrist cannot be held
+    exactly, and rebalances the digits for it)."""
     nq, nm = p.nq, p.nm
-    pattern = np.radians(5.0) * np.cos(np.arange(nq) * 2.4)      # deterministic, zero-free
-    best, best_key, msg = None, None, ""
-    for scale, u0 in _STARTS:
-        z0 = p.clip(np.concatenate([p.target + scale * pattern, np.full(nm, u0)]))
-        try:
-            z, m = _penalty_solve(p, z0, maxiter)
-        except CoreError:                  # the core refused a trial point: try the next start
-            continue
-        if not np.all(np.isfinite(z)):
-            continue
-        key = (p.violation(z) > 1e-6, p.err(z))
-        if best_key is None or key < best_key:
-            best, best_key, msg = z, key, m
-    if best is None:
-        raise RuntimeError("no start of the posture search could be evaluated by the core")
-    return best, f"penalty continuation, best of {len(_STARTS)} starts: {msg}"
+    weight = np.concatenate([p.w, np.full(nm, _REG)])
+    wtarget = np.concatenate([p.w * p.target, np.zeros(nm)])
+    z = p.clip(np.concatenate([p.target, np.full(nm, 0.05)]))
+    blocks = _blocks(p, z)
+    notes = []
+    for dofs, mus in blocks[1:] + blocks[:1]:          # the digits first, then the hub
+        zb, cols, note = _solve_block(p, z, dofs, mus, weight, wtarget, maxiter,
+                                      _block_starts(p.target[dofs], len(mus)))
+        z[cols] = zb
+        notes.append(f"{p.m.dof_names[dofs[0]]}: {note}")
+    try:
+        k = p.refine(z, weight, wtarget)
+    except CoreError:
+        k = None
+    if k is None or not k.converged:
+        raise RuntimeError("the posture search's final KKT solve did not converge ("
+                           + ("refused by the core" if k is None else k.message) + ")")
+    return _snap(k.z), (f"by blocks ({'; '.join(notes)}), then KKT on the whole in "
+                        f"{k.iterations} Newton steps")
 
 
-def _lp_start(p: _Problem, z1):
-    """Excitations of most total effort that keep the linearised balance at z1's angles."""
+SNAP = 2.0 ** -27     # 7.5e-9 rad (or excitation): the grid the phase-1 point is put on
+
+
+def _snap(z):
+    """The phase-1 point on a fixed grid. It is converged to round-off (~1e-13), so
+    rounding it to 7.5e-9 gives the same numbers on every machine (unless a value lies
+    within round-off of a grid midpoint: odds ~1e-5 per value), and phase 2's targets and
+    its linear programme then see bit-identical inputs."""
+    return np.round(np.asarray(z) / SNAP) * SNAP
+
+
+def _vertices(A, b, k):
+    """The vertices of {u in [0, 1]^k : A u = b} (A has k columns): every choice of
+    k - rank(A) variables at a bound, the rest from the equations, kept where it solves
+    them and stays in the box. A digit has 3-7 muscles on 4 rows, the wrist 6 on 2, so
+    there are at most a few hundred choices."""
+    import itertools
+    sv = np.linalg.svd(A, compute_uv=False)
+    rank = int(np.sum(sv > sv[0] * 1e-10)) if sv.size and sv[0] > 0 else 0
+    out = []
+    scale = max(1.0, float(np.abs(b).max(initial=0.0)))
+    for held in itertools.combinations(range(k), k - rank):
+        free = [j for j in range(k) if j not in held]
+        for levels in itertools.product((0.0, 1.0), repeat=len(held)):
+            u = np.zeros(k)
+            u[list(held)] = levels
+            rhs = b - A[:, list(held)] @ np.array(levels) if held else b.copy()
+            if free:
+                u[free] = np.linalg.lstsq(A[:, free], rhs, rcond=None)[0]
+            if np.abs(A @ u - b).max(initial=0.0) <= 1e-9 * scale and np.all(u >= -1e-9) and np.all(u <= 1 + 1e-9):
+                out.append(np.clip(u, 0.0, 1.0))
+    return out
+
+
+def _max_vertex(p: _Problem, z1):
+    """The excitations of most effort on the balance linearised at z1 with the angles
+    held, block by block (each digit's vertices, then the wrist's for what the digits
+    then pull): the start of the maximisation, the same on every machine because the
+    vertex is chosen by effort on a coarse grid (ties: the first in a fixed order)."""
     nq = p.nq
     _, _, du, _, _ = p.bal.evaluate(z1)
     A = du * p.row_scale[:, None]
-    b = A @ z1[nq:]
-    res = linprog(-np.ones(p.nm), A_eq=A, b_eq=b, bounds=[(0.0, 1.0)] * p.nm, method="highs")
-    if res.status != 0:
-        return None
-    return np.concatenate([z1[:nq], res.x])
+    u1 = z1[nq:].copy()
+    u = u1.copy()
+    blocks = _blocks(p, z1)
+    for dofs, mus in blocks[1:] + blocks[:1]:
+        rows = np.array(dofs, dtype=int)
+        mus = np.array(mus, dtype=int)
+        others = np.setdiff1d(np.arange(p.nm), mus)
+        # rows(A) (u - u1) = 0 with the other muscles at their current values
+        b = A[np.ix_(rows, mus)] @ u1[mus] - A[np.ix_(rows, others)] @ (u[others] - u1[others])
+        cands = _vertices(A[np.ix_(rows, mus)], b, len(mus))
+        if cands:
+            u[mus] = max(cands, key=lambda v: round(float(np.sum(v * v)), 10))
+    return np.concatenate([z1[:nq], u])
+
+
+PULL = 1e4      # per rad^2 in the effort phase: 1e-3 rad off the phase-1 angles costs 1e-2
 
 
 def _phase_effort(p: _Problem, z1, effort: str, maxiter: int):
-    """min or max sum u^2 at (a stiff pull to) the phase-1 angles, subject to tau = 0."""
-    nq = p.nq
+    """min or max sum u^2 + PULL |q - q1|^2 subject to tau = 0 (q1: the phase-1 angles).
+
+    The angles are pulled, not held: with them held, the rows of a digit with fewer
+    muscles than joints are dependent and a muscle whose tendon is slack has no effect,
+    so the constraints lose rank. The minimum (convex objective, nearly linear
+    constraints) is unique and SLSQP finds its neighbourhood from z1. The maximum
+    (convex objective maximised: optima at vertices of the excitation box) has many
+    local optima, so it starts from the best vertex of the balance linearised at z1
+    (:func:`_max_vertex`, chosen the same way on every machine) and goes straight to the
+    KKT Newton solve, with no optimiser path in between. Either way the answer is the
+    KKT point the Newton solve converges to (:func:`handsim.kkt.solve_kkt`)."""
+    nq, nm = p.nq, p.nm
     sign = 1.0 if effort == "min" else -1.0
-    pull = 1e4            # per rad^2: 1e-3 rad off costs 1e-2 against an effort of order 1
     q1 = z1[:nq].copy()
+    weight = np.concatenate([np.full(nq, PULL), np.full(nm, sign)])
+    wtarget = np.concatenate([PULL * q1, np.zeros(nm)])
 
     def obj(z):
-        d = z[:nq] - q1
-        return sign * float(np.sum(z[nq:] ** 2)) + pull * float(np.sum(d * d))
+        return float(np.sum(weight * z * z - 2.0 * wtarget * z))
 
     def obj_grad(z):
-        g = np.zeros_like(z)
-        g[:nq] = 2 * pull * (z[:nq] - q1)
-        g[nq:] = 2 * sign * z[nq:]
-        return g
+        return 2.0 * (weight * z - wtarget)
 
-    starts = [z1.copy()]
+    starts = []
     if effort == "max":
-        lp = _lp_start(p, z1)
-        if lp is not None:
-            starts.insert(0, lp)
-    best, best_val, msgs = None, np.inf, []
-    for z0 in starts:
+        # block by block as in phase 1 (digits with the wrist at q1, then the wrist with
+        # the digits held): a digit's most co-contracted balance has rivals (local maxima
+        # at other vertices), which fixed starts from no to full excitation find
+        z = z1.copy()
+        blocks = _blocks(p, z1)
+        for dofs, mus in blocks[1:] + blocks[:1]:
+            cols_u = np.array([nq + j for j in mus], dtype=int)
+            bstarts = [np.concatenate([q1[dofs], z1[cols_u]])]
+            bstarts += [np.concatenate([q1[dofs], np.full(len(mus), u0)]) for u0 in (0.0, 0.25, 0.5, 0.75, 1.0)]
+            zb, cols, _ = _solve_block(p, z, dofs, mus, weight, wtarget, maxiter, bstarts)
+            z[cols] = zb
+        starts.append((z, "by blocks from fixed starts"))
+    else:
         try:
-            r = minimize(obj, z0, jac=obj_grad, bounds=p.bounds, method="SLSQP",
+            r = minimize(obj, z1, jac=obj_grad, bounds=p.bounds, method="SLSQP",
                          constraints=[{"type": "eq", "fun": p.tau, "jac": p.tau_jac}],
                          options={"maxiter": maxiter, "ftol": 1e-14})
-        except CoreError as exc:
-            msgs.append(f"start refused by the core ({exc})")
+            starts.append((p.clip(r.x), f"SLSQP from z1 ({r.message})"))
+        except CoreError:
+            pass
+    starts.append((z1.copy(), "from the phase-1 point"))
+    notes = []
+    for z0, how in starts:
+        try:
+            k = p.refine(z0, weight, wtarget)
+        except CoreError:
+            notes.append(f"{how}: KKT refused by the core")
             continue
-        z = p.clip(r.x)
-        msgs.append(str(r.message))
-        if np.all(np.isfinite(z)) and p.violation(z) < 1e-6 and obj(z) < best_val:
-            best, best_val = z, obj(z)
-    if best is None:
-        return z1, "effort: no feasible improvement (" + "; ".join(msgs) + ")"
-    return best, "effort: " + "; ".join(msgs)
+        if k.converged:
+            return k.z, f"effort {how}, KKT in {k.iterations} Newton steps", k
+        notes.append(f"{how}: KKT {k.message}")
+    return z1, "effort: no KKT point (" + "; ".join(notes) + "); the phase-1 point kept", None
 
 
 _PHASE1: dict = {}     # phase-1 results, shared by the min and max searches of one posture
@@ -391,16 +535,22 @@ def _equilibrium(model, target, effort, weights, label, maxiter):
         _PHASE1[key] = _phase_posture(p, maxiter)
     z1, msg1 = _PHASE1[key]
     z1 = z1.copy()
-    z2, msg2 = _phase_effort(p, z1, effort, maxiter)
+    z2, msg2, kkt = _phase_effort(p, z1, effort, maxiter)
     u = np.clip(z2[p.nq:], 0.0, 1.0)
     q = _newton_polish(p.bal, z2[: p.nq].copy(), u)
     x = p.bal.state(q, u)
     f = model.residual(x, np.zeros(model.nx), u)
     perr = {n: float(np.degrees(q[i] - target[i])) for i, n in enumerate(model.dof_names)}
     res = float(np.abs(f).max())
+    names = list(model.dof_names) + list(model.muscle_names)
+    kkt_info = None if kkt is None else {
+        "residual": kkt.residual, "newton_steps": kkt.iterations,
+        "at_lower": [names[i] for i in kkt.at_lower], "at_upper": [names[i] for i in kkt.at_upper],
+        "reduced_hessian_min_eig": kkt.reduced_hessian_min_eig, "kkt_matrix_cond": kkt.kkt_matrix_cond}
     return Equilibrium(posture=label, effort=effort, x=x, u=u, residual=res,
                        posture_error_deg=perr, effort_value=float(np.sum(u ** 2)),
-                       status=f"posture: {msg1} | {msg2}", success=bool(res <= RESIDUAL_TOL), target=target)
+                       status=f"posture: {msg1} | {msg2}", success=bool(res <= RESIDUAL_TOL and kkt is not None),
+                       target=target, kkt=kkt_info)
 
 
 def all_equilibria(model: Model, postures=None, efforts=EFFORTS, progress=None) -> dict:
