@@ -8,17 +8,31 @@ muscles. With extrinsic muscles only, a posture cannot always be held exactly (t
 and ring fingers have three muscles for four DoFs, and muscles only pull), so the search
 is lexicographic:
 
-1. posture: the equilibrium closest to the target angles, by a penalty continuation
-   (scipy least_squares, bounded trust region, on the posture error plus rho^2 |tau|^2
-   for rho growing to 1e6, which leaves |tau| ~ 1e-10) from a few fixed starts. (SLSQP on
-   this phase stalls on hand24 with "positive directional derivative": the equality
-   constraints are nearly dependent in u, since the middle and ring fingers have three
-   muscles for four DoFs.)
-2. effort: with the angles held at that equilibrium (a stiff quadratic pull to them,
-   so the posture error stays at its minimum to well below 0.01 deg), SLSQP minimises or
-   maximises sum u^2 subject to tau = 0. Maximisation (a concave objective: local maxima
-   at vertices) starts from a linear programme on the linearised constraints
-   (max sum u) and keeps the best of that and a start from the phase-1 excitations.
+1. posture: the equilibrium closest to the target angles (posture error plus
+   _REG |u|^2). The balance has a block structure, read from the exact zeros of
+   dtau/du: a digit's rows depend only on the wrist's angles and the digit's own angles
+   and muscles. Each digit is solved with the wrist at its target (SLSQP from twelve
+   fixed starts, each refined to its KKT point; the best kept), then the wrist with the
+   digits held, then the whole problem's KKT conditions by Newton from the assembled
+   point. (One search on the whole hand, from a few starts, ends in one of dozens of
+   local minima, the product of each digit's two to six: which one depended on the
+   rounding along the optimiser's path.)
+2. effort: the least or the most sum u^2, with the angles pulled to the phase-1
+   angles (PULL per rad^2), subject to tau = 0: the minimum from the phase-1 point
+   and from SLSQP's end, the maximum (a convex objective maximised: local optima at
+   vertices) block by block from fixed excitation levels as in phase 1.
+
+Why the answer is unique, and the same on every machine: every candidate ends in an
+active-set Newton solve of the KKT conditions (:func:`handsim.kkt.solve_kkt`) with the
+exact Jacobians, converged to a residual of 1e-11, and is kept only if the reduced
+Hessian on the active set's null space is positive definite: a strict local optimum,
+an isolated point that Newton reaches to round-off whatever the path that led near it.
+Between candidates the choice is by objective on a grid far coarser than round-off
+(ties: the earlier start), and the phase-1 point is put on a 2^-27 grid before phase 2,
+so phase 2 sees bit-identical inputs. What is left to the machine is round-off times
+the KKT matrix's condition (both reported with each equilibrium, with the KKT residual
+and the active set: ``Equilibrium.kkt``): below 1e-9 deg and 1e-13 in excitation
+between OpenBLAS kernels and thread counts.
 
 A final Newton iteration on q with u fixed makes the residual exact to round-off.
 :func:`cached_equilibria` computes the eight equilibria of the model's named postures
@@ -82,19 +96,27 @@ def _openblas_libraries() -> tuple:
 
 
 @contextlib.contextmanager
-def single_threaded_blas():
-    """Run the block with one OpenBLAS thread (restored afterwards); a no-op where the
-    libraries cannot be found."""
+def blas_threads(n: int):
+    """Run the block with n OpenBLAS threads (restored afterwards); a no-op where the
+    libraries cannot be found. The results do not depend on n (see the module's
+    docstring); one thread is faster on these small matrices."""
+    if int(n) < 1:
+        raise ValueError(f"blas_threads needs a positive thread count, got {n!r}")
     import scipy.linalg  # noqa: F401  (make sure scipy's OpenBLAS is loaded before looking)
     libs = _openblas_libraries()
     before = [g() for _, g in libs]
     for s, _ in libs:
-        s(1)
+        s(int(n))
     try:
         yield
     finally:
-        for (s, _), n in zip(libs, before):
-            s(int(n))
+        for (s, _), k in zip(libs, before):
+            s(int(k))
+
+
+def single_threaded_blas():
+    """:func:`blas_threads` (1)."""
+    return blas_threads(1)
 
 
 @dataclass
@@ -240,6 +262,7 @@ class _Problem:
         self.lo = np.concatenate([lo - LIMIT_MARGIN, np.zeros(self.nm)])
         self.hi = np.concatenate([hi + LIMIT_MARGIN, np.ones(self.nm)])
         self.bounds = list(zip(self.lo, self.hi))
+        self.start_shift = np.zeros(self.nq)      # added to every start's angles (rad)
         # rows in N m differ by orders of magnitude between wrist and fingertips: scale
         # each by what a full excitation of its strongest muscle does to it
         q0 = np.clip(target, lo, hi)
@@ -339,7 +362,7 @@ def _solve_block(p: _Problem, z, dofs, mus, weight, wtarget, maxiter, starts):
     def grad(zb):
         return 2.0 * (D * zb - tgt)
 
-    best, best_key, found = None, None, 0
+    best, best_key = None, None
     for z0 in starts:
         try:
             r = minimize(obj, np.clip(z0, lo, hi), jac=grad, bounds=list(zip(lo, hi)), method="SLSQP",
@@ -348,16 +371,16 @@ def _solve_block(p: _Problem, z, dofs, mus, weight, wtarget, maxiter, starts):
             k = solve_kkt(con, jac, 2.0 * D, -2.0 * tgt, np.clip(r.x, lo, hi), lo, hi)
         except CoreError:                 # the core refused a trial point: try the next start
             continue
-        if not k.converged:
+        if not (k.converged and k.reduced_hessian_min_eig > 0):   # a strict local minimum only
             continue
         key = round(obj(k.z), 12)
         if best_key is None or key < best_key:
-            best, best_key, found = k.z, key, 1
-        elif key == best_key:
-            found += 1
+            best, best_key = k.z, key
     if best is None:
         return z[cols], cols, "no start converged"
-    return best, cols, f"best of {len(starts)} starts (reached by {found})"
+    # the note says nothing that depends on an optimiser's path (how many starts reached
+    # the best, its messages): it is part of the results, which must not vary by machine
+    return best, cols, f"best of {len(starts)} starts"
 
 
 def _phase_posture(p: _Problem, maxiter: int):
@@ -374,7 +397,7 @@ def _phase_posture(p: _Problem, maxiter: int):
     notes = []
     for dofs, mus in blocks[1:] + blocks[:1]:          # the digits first, then the hub
         zb, cols, note = _solve_block(p, z, dofs, mus, weight, wtarget, maxiter,
-                                      _block_starts(p.target[dofs], len(mus)))
+                                      _block_starts(p.target[dofs] + p.start_shift[dofs], len(mus)))
         z[cols] = zb
         notes.append(f"{p.m.dof_names[dofs[0]]}: {note}")
     try:
@@ -384,8 +407,7 @@ def _phase_posture(p: _Problem, maxiter: int):
     if k is None or not k.converged:
         raise RuntimeError("the posture search's final KKT solve did not converge ("
                            + ("refused by the core" if k is None else k.message) + ")")
-    return _snap(k.z), (f"by blocks ({'; '.join(notes)}), then KKT on the whole in "
-                        f"{k.iterations} Newton steps")
+    return _snap(k.z), f"by blocks ({'; '.join(notes)}), then KKT on the whole"
 
 
 SNAP = 2.0 ** -27     # 7.5e-9 rad (or excitation): the grid the phase-1 point is put on
@@ -399,52 +421,8 @@ def _snap(z):
     return np.round(np.asarray(z) / SNAP) * SNAP
 
 
-def _vertices(A, b, k):
-    """The vertices of {u in [0, 1]^k : A u = b} (A has k columns): every choice of
-    k - rank(A) variables at a bound, the rest from the equations, kept where it solves
-    them and stays in the box. A digit has 3-7 muscles on 4 rows, the wrist 6 on 2, so
-    there are at most a few hundred choices."""
-    import itertools
-    sv = np.linalg.svd(A, compute_uv=False)
-    rank = int(np.sum(sv > sv[0] * 1e-10)) if sv.size and sv[0] > 0 else 0
-    out = []
-    scale = max(1.0, float(np.abs(b).max(initial=0.0)))
-    for held in itertools.combinations(range(k), k - rank):
-        free = [j for j in range(k) if j not in held]
-        for levels in itertools.product((0.0, 1.0), repeat=len(held)):
-            u = np.zeros(k)
-            u[list(held)] = levels
-            rhs = b - A[:, list(held)] @ np.array(levels) if held else b.copy()
-            if free:
-                u[free] = np.linalg.lstsq(A[:, free], rhs, rcond=None)[0]
-            if np.abs(A @ u - b).max(initial=0.0) <= 1e-9 * scale and np.all(u >= -1e-9) and np.all(u <= 1 + 1e-9):
-                out.append(np.clip(u, 0.0, 1.0))
-    return out
-
-
-def _max_vertex(p: _Problem, z1):
-    """The excitations of most effort on the balance linearised at z1 with the angles
-    held, block by block (each digit's vertices, then the wrist's for what the digits
-    then pull): the start of the maximisation, the same on every machine because the
-    vertex is chosen by effort on a coarse grid (ties: the first in a fixed order)."""
-    nq = p.nq
-    _, _, du, _, _ = p.bal.evaluate(z1)
-    A = du * p.row_scale[:, None]
-    u1 = z1[nq:].copy()
-    u = u1.copy()
-    blocks = _blocks(p, z1)
-    for dofs, mus in blocks[1:] + blocks[:1]:
-        rows = np.array(dofs, dtype=int)
-        mus = np.array(mus, dtype=int)
-        others = np.setdiff1d(np.arange(p.nm), mus)
-        # rows(A) (u - u1) = 0 with the other muscles at their current values
-        b = A[np.ix_(rows, mus)] @ u1[mus] - A[np.ix_(rows, others)] @ (u[others] - u1[others])
-        cands = _vertices(A[np.ix_(rows, mus)], b, len(mus))
-        if cands:
-            u[mus] = max(cands, key=lambda v: round(float(np.sum(v * v)), 10))
-    return np.concatenate([z1[:nq], u])
-
-
+BLOCK_MAXITER = 100   # SLSQP iterations per block start: it only has to reach the KKT
+                      # solve's neighbourhood (more iterations cost time, not accuracy)
 PULL = 1e4      # per rad^2 in the effort phase: 1e-3 rad off the phase-1 angles costs 1e-2
 
 
@@ -454,12 +432,10 @@ def _phase_effort(p: _Problem, z1, effort: str, maxiter: int):
     The angles are pulled, not held: with them held, the rows of a digit with fewer
     muscles than joints are dependent and a muscle whose tendon is slack has no effect,
     so the constraints lose rank. The minimum (convex objective, nearly linear
-    constraints) is unique and SLSQP finds its neighbourhood from z1. The maximum
-    (convex objective maximised: optima at vertices of the excitation box) has many
-    local optima, so it starts from the best vertex of the balance linearised at z1
-    (:func:`_max_vertex`, chosen the same way on every machine) and goes straight to the
-    KKT Newton solve, with no optimiser path in between. Either way the answer is the
-    KKT point the Newton solve converges to (:func:`handsim.kkt.solve_kkt`)."""
+    constraints) is refined from the phase-1 point and from SLSQP's end; the maximum
+    (convex objective maximised: local optima at vertices) is searched block by block
+    from fixed excitation levels. Every candidate ends in the KKT Newton solve; the best
+    strict optimum is kept."""
     nq, nm = p.nq, p.nm
     sign = 1.0 if effort == "min" else -1.0
     q1 = z1[:nq].copy()
@@ -481,54 +457,69 @@ def _phase_effort(p: _Problem, z1, effort: str, maxiter: int):
         blocks = _blocks(p, z1)
         for dofs, mus in blocks[1:] + blocks[:1]:
             cols_u = np.array([nq + j for j in mus], dtype=int)
-            bstarts = [np.concatenate([q1[dofs], z1[cols_u]])]
-            bstarts += [np.concatenate([q1[dofs], np.full(len(mus), u0)]) for u0 in (0.0, 0.25, 0.5, 0.75, 1.0)]
-            zb, cols, _ = _solve_block(p, z, dofs, mus, weight, wtarget, maxiter, bstarts)
+            qs = q1[dofs] + p.start_shift[dofs]
+            bstarts = [np.concatenate([qs, z1[cols_u]])]
+            bstarts += [np.concatenate([qs, np.full(len(mus), u0)]) for u0 in (0.0, 0.25, 0.5, 0.75, 1.0)]
+            zb, cols, _ = _solve_block(p, z, dofs, mus, weight, wtarget, BLOCK_MAXITER, bstarts)
             z[cols] = zb
         starts.append((z, "by blocks from fixed starts"))
     else:
+        starts.append((z1.copy(), "from the phase-1 point"))     # often converges at once
         try:
             r = minimize(obj, z1, jac=obj_grad, bounds=p.bounds, method="SLSQP",
                          constraints=[{"type": "eq", "fun": p.tau, "jac": p.tau_jac}],
                          options={"maxiter": maxiter, "ftol": 1e-14})
-            starts.append((p.clip(r.x), f"SLSQP from z1 ({r.message})"))
+            starts.append((p.clip(r.x), "from SLSQP's end"))
         except CoreError:
             pass
-    starts.append((z1.copy(), "from the phase-1 point"))
-    notes = []
+    notes, best, best_key = [], None, None
     for z0, how in starts:
         try:
             k = p.refine(z0, weight, wtarget)
         except CoreError:
             notes.append(f"{how}: KKT refused by the core")
             continue
-        if k.converged:
-            return k.z, f"effort {how}, KKT in {k.iterations} Newton steps", k
-        notes.append(f"{how}: KKT {k.message}")
-    return z1, "effort: no KKT point (" + "; ".join(notes) + "); the phase-1 point kept", None
+        if not (k.converged and k.reduced_hessian_min_eig > 0):      # a strict local optimum only
+            notes.append(f"{how}: not a strict optimum")
+            continue
+        notes.append(f"{how}: a strict optimum")
+        key = round(obj(k.z), 10)          # a grid far coarser than round-off; ties: the first
+        if best_key is None or key < best_key:
+            best, best_key = k, key
+    if best is None:
+        return z1, "effort: no KKT point (" + "; ".join(notes) + "); the phase-1 point kept", None
+    return best.z, "effort: " + "; ".join(notes), best
 
 
 _PHASE1: dict = {}     # phase-1 results, shared by the min and max searches of one posture
 
 
 def equilibrium(model: Model, posture, effort: str = "min", weights=None, name: str | None = None,
-                maxiter: int = 500) -> Equilibrium:
+                maxiter: int = 500, start_shift=None, threads: int = 1) -> Equilibrium:
     """The active equilibrium (paper eq 8, f(x, 0, u) = 0, 0 <= u <= 1) at `posture` (a
     name from the model's postures, or nq angles in rad) for the least (effort='min') or
     the most ('max') sum of squared excitations. Lexicographic: the posture error comes
     first (weighted sum of squares over the DoFs, weights default 1), the effort second;
-    the remaining error is reported per DoF in degrees."""
+    the remaining error is reported per DoF in degrees.
+
+    start_shift (nq angles, rad) moves every start of the searches by that much, and
+    threads sets the BLAS thread count: neither changes the answer beyond round-off
+    times the KKT matrix's condition (tested), which is what they are for."""
     if effort not in EFFORTS:
         raise ValueError(f"effort must be 'min' or 'max', got {effort!r}")
     target = posture_target(model, posture)
     label = name or (posture if isinstance(posture, str) else "custom")
-    with single_threaded_blas():
-        return _equilibrium(model, target, effort, weights, label, maxiter)
+    shift = np.zeros(model.nq) if start_shift is None else np.asarray(start_shift, float)
+    if shift.shape != (model.nq,) or not np.all(np.isfinite(shift)):
+        raise ValueError(f"start_shift must be {model.nq} finite angles (rad), got {start_shift!r}")
+    with blas_threads(threads):
+        return _equilibrium(model, target, effort, weights, label, maxiter, shift)
 
 
-def _equilibrium(model, target, effort, weights, label, maxiter):
+def _equilibrium(model, target, effort, weights, label, maxiter, shift):
     p = _Problem(model, target, weights)
-    key = (model.guid, target.tobytes(), p.w.tobytes(), maxiter)
+    p.start_shift = shift
+    key = (model.guid, target.tobytes(), p.w.tobytes(), maxiter, shift.tobytes())
     if key not in _PHASE1:
         if len(_PHASE1) > 64:
             _PHASE1.clear()
@@ -544,7 +535,7 @@ def _equilibrium(model, target, effort, weights, label, maxiter):
     res = float(np.abs(f).max())
     names = list(model.dof_names) + list(model.muscle_names)
     kkt_info = None if kkt is None else {
-        "residual": kkt.residual, "newton_steps": kkt.iterations,
+        "residual": kkt.residual,
         "at_lower": [names[i] for i in kkt.at_lower], "at_upper": [names[i] for i in kkt.at_upper],
         "reduced_hessian_min_eig": kkt.reduced_hessian_min_eig, "kkt_matrix_cond": kkt.kkt_matrix_cond}
     return Equilibrium(posture=label, effort=effort, x=x, u=u, residual=res,
@@ -616,4 +607,4 @@ def cached_equilibria(model: Model, path: str | Path | None = None, recompute: b
 
 
 __all__ = ["EFFORTS", "Equilibrium", "equilibrium", "all_equilibria", "cached_equilibria", "cache_path",
-           "posture_names", "posture_target", "single_threaded_blas"]
+           "posture_names", "posture_target", "single_threaded_blas", "blas_threads"]

@@ -7,7 +7,9 @@ Four artefacts of hand24, each produced the way a user produces it:
 - the bytes of a serialized FMU state after 0.5 s of that test,
 - the FMU's modelDescription.xml,
 - a reduced paper run's results.json (one posture, three step sizes, no intrinsic study),
-  keeping only what does not depend on timing.
+  keeping only what does not depend on timing;
+and the eight active equilibria of hand24 and of hand37 (angles in deg, excitations),
+computed afresh (never from the cache in build/).
 tests/test_golden.py compares the current code against them. They change only when the
 model or a documented behaviour changes; regenerate them then, in a commit that says why."""
 from __future__ import annotations
@@ -99,6 +101,27 @@ def paper_results() -> dict:
     return strip_timing(res)
 
 
+EQUILIBRIUM_MODELS = ("hand24", "hand37")
+
+
+def equilibria_path(model_name: str) -> Path:
+    return GOLDEN / f"equilibria-{model_name}.json"
+
+
+def equilibria_table(model_name: str) -> dict:
+    """{posture: {effort: {"q_deg", "u", "success", "kkt_at_lower", "kkt_at_upper"}}} of the
+    model's eight equilibria, computed in this process."""
+    from handsim.equilibrium import all_equilibria
+    from handsim.model import load_model
+    model = load_model(model_name)
+    eqs = all_equilibria(model)
+    return {"model": model_name, "dof_names": list(model.dof_names), "muscle_names": list(model.muscle_names),
+            "equilibria": {p: {e: {"q_deg": np.degrees(q.q).tolist(), "u": q.u.tolist(), "success": q.success,
+                                   "kkt_at_lower": (q.kkt or {}).get("at_lower"),
+                                   "kkt_at_upper": (q.kkt or {}).get("at_upper")}
+                               for e, q in d.items()} for p, d in eqs.items()}}
+
+
 def build_fmu(directory: Path) -> Path:
     from handsim import fmu_package
     out = Path(directory) / "HandSim.fmu"
@@ -114,13 +137,21 @@ def write() -> None:
         (GOLDEN / "fmu_state.bin").write_bytes(serialized_state(fmu))
         (GOLDEN / "modelDescription.xml").write_text(model_description(fmu))
     (GOLDEN / "paper_results.json").write_text(json.dumps(paper_results(), indent=1, sort_keys=True) + "\n")
+    write_equilibria()
+
+
+def write_equilibria() -> None:
+    for name in EQUILIBRIUM_MODELS:
+        equilibria_path(name).write_text(json.dumps(equilibria_table(name), indent=1) + "\n")
     print(f"wrote {GOLDEN}")
 
 
 if __name__ == "__main__":
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--write", action="store_true", help="regenerate tests/golden/")
-    if not ap.parse_args().write:
+    ap.add_argument("--equilibria-only", action="store_true", help="with --write: only the golden equilibria")
+    args = ap.parse_args()
+    if not args.write:
         ap.print_help()
         sys.exit(2)
-    write()
+    write_equilibria() if args.equilibria_only else write()
