@@ -316,3 +316,34 @@ def test_derive_reproduces_committed_json_byte_for_byte(tmp_path):
                    check=True, cwd=tmp_path, env=env, capture_output=True, timeout=600)
     assert out.read_bytes() == open(MODEL_PATH, "rb").read()
     assert not (tmp_path / "MUJOCO_LOG.TXT").exists()
+
+
+def test_thumb_solve_jacobian_is_the_kinematics_derivative(mj):
+    """The posture solve's analytic thumb-tip Jacobian against central differences."""
+    from handsim.derive import exact_linalg, postures
+
+    dofs, tips = mj["dofs"], mj["fingertips"]
+    names = [d["name"] for d in dofs]
+    idx = [names.index(n) for n in postures.THUMB]
+    for letter in ("A", "B", "C"):
+        q = np.array([mj["postures"][letter][n] for n in names])
+
+        def tip(z):
+            qq = q.copy()
+            qq[idx] = z
+            return postures._thumb_tip(dofs, tips, qq)
+        J = postures._thumb_tip_jacobian(dofs, tips, q, idx)
+        J_fd = exact_linalg.jacobian(tip, q[idx], 2.0 ** -17)
+        assert np.max(np.abs(J - J_fd)) < 1e-9 * np.max(np.abs(J))
+
+
+def test_thumb_postures_are_solved_to_round_off(mj):
+    """Solving again from the written (12-digit) model reproduces the written angles to the
+    inputs' rounding: the solve ends converged, not at a tolerance (scipy's least_squares
+    stopped ~5e-8 rad short)."""
+    from handsim.derive import postures
+
+    out = postures.derive_postures(mj["dofs"], mj["fingertips"], mj["source"]["palm_normal_base"])
+    for letter, angles in mj["postures"].items():
+        for name, value in angles.items():
+            assert abs(out[letter][name] - value) < 1e-10, (letter, name)

@@ -14,7 +14,9 @@ import mujoco
 import numpy as np
 from scipy.optimize import brentq
 
-from . import myosim
+# products in exact_linalg, not numpy's @ / np.dot (BLAS): what is derived here is written to
+# the model file, whose bits must not depend on the machine's BLAS kernel or thread count
+from . import exact_linalg as xl, myosim
 
 SHOULDER_ELEVATION = np.deg2rad(50.0)
 ELBOW_FLEXION = np.deg2rad(130.0)     # 2.2689 rad, just inside myo-sim's 2.269 limit
@@ -73,7 +75,7 @@ def _kin(model, data, arm):
 
 
 def _unit(v):
-    return v / np.linalg.norm(v)
+    return v / xl.norm(v)
 
 
 def anatomical_axes(model, data):
@@ -121,7 +123,7 @@ def palm_normal(model, data, arm) -> np.ndarray:
     wrist = data.xanchor[myosim.joint_id(model, "deviation_r")]
     v = np.cross(data.xaxis[j], tip - data.xanchor[j])
     long_axis = _unit(tip - wrist)
-    return _unit(v - np.dot(v, long_axis) * long_axis)
+    return _unit(v - xl.dot(v, long_axis) * long_axis)
 
 
 def best_joint_angle(model, data, arm, joint, vector, target, lo, hi, absolute=False) -> float:
@@ -134,10 +136,10 @@ def best_joint_angle(model, data, arm, joint, vector, target, lo, hi, absolute=F
     q0 = arm[joint]
     v0 = vector()                      # evaluated at the current arm, i.e. at q0
     u = data.xaxis[myosim.joint_id(model, joint)].copy()
-    par = np.dot(v0, u) * u
-    A = float(np.dot(par, target))
-    B = float(np.dot(v0 - par, target))
-    C = float(np.dot(np.cross(u, v0), target))
+    par = xl.dot(v0, u) * u
+    A = xl.dot(par, target)
+    B = xl.dot(v0 - par, target)
+    C = xl.dot(np.cross(u, v0), target)
     value = lambda q: A + B * np.cos(q - q0) + C * np.sin(q - q0)
     peak = q0 + np.arctan2(C, B)
     cands = [lo, hi] + [peak + k * np.pi for k in range(-3, 4) if lo <= peak + k * np.pi <= hi]
@@ -148,13 +150,13 @@ def best_joint_angle(model, data, arm, joint, vector, target, lo, hi, absolute=F
 def rotation_between(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Minimal rotation taking unit vector a onto unit vector b (Rodrigues)."""
     v = np.cross(a, b)
-    s, c = np.linalg.norm(v), float(np.dot(a, b))
+    s, c = xl.norm(v), xl.dot(a, b)
     if s < 1e-15:
         return np.eye(3)
     k = v / s
     K = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
     ang = np.arctan2(s, c)
-    return np.eye(3) + np.sin(ang) * K + (1 - np.cos(ang)) * K @ K
+    return np.eye(3) + np.sin(ang) * K + (1 - np.cos(ang)) * xl.matmul(K, K)
 
 
 def describe_direction(v_base: np.ndarray) -> str:
@@ -182,7 +184,7 @@ def solve_posture(model: mujoco.MjModel) -> Posture:
     # other's target, so alternate until both settle.
     for _ in range(50):
         old = (arm["elv_angle_r"], arm["shoulder_rot_r"])
-        f = lambda a: float(np.dot(_humerus_dir(model, data, {**arm, "elv_angle_r": a}), left))
+        f = lambda a: xl.dot(_humerus_dir(model, data, {**arm, "elv_angle_r": a}), left)
         arm["elv_angle_r"] = brentq(f, np.deg2rad(45), np.deg2rad(135), xtol=1e-14)
         # within +-90 deg: half a turn further the axis is aligned again, but reversed
         lo, hi = jr("shoulder_rot_r")
@@ -203,22 +205,22 @@ def solve_posture(model: mujoco.MjModel) -> Posture:
 
     fa, wrist = forearm_axis(model, data, arm)
     up = np.array([0.0, 0.0, 1.0])
-    before = float(np.degrees(np.arccos(np.clip(fa @ up, -1, 1))))
+    before = float(np.degrees(np.arccos(np.clip(xl.dot(fa, up), -1, 1))))
     tilt = rotation_between(fa, up) if before > TILT_LIMIT_DEG else np.eye(3)
-    after = float(np.degrees(np.arccos(np.clip((tilt @ fa) @ up, -1, 1))))
+    after = float(np.degrees(np.arccos(np.clip(xl.dot(xl.matvec(tilt, fa), up), -1, 1))))
     # base axes (x anterior, y left, z up) live in the tilt-corrected world; the body was
     # rotated by `tilt`, so in MuJoCo's world they are tilt^T times the world's own axes.
     heading = np.column_stack([anterior, left, up])
-    world_from_base = tilt.T @ heading
-    pn = world_from_base.T @ palm_normal(model, data, arm)
+    world_from_base = xl.matmul(tilt.T, heading)
+    pn = xl.matvec(world_from_base.T, palm_normal(model, data, arm))
 
     qpos = arm_qpos(model, arm)
     notes = {
         "world_axes": (f"MuJoCo world: z up, anterior = {_axis_name(anterior)}, "
                        f"left = {_axis_name(left)}"),
         "humerus_from_down_deg": float(np.degrees(np.arccos(-humerus[2]))),
-        "humerus_off_sagittal_deg": float(np.degrees(np.arcsin(abs(humerus @ left)))),
-        "elbow_axis_off_lateral_deg": float(np.degrees(np.arccos(abs(elbow_ax @ left)))),
+        "humerus_off_sagittal_deg": float(np.degrees(np.arcsin(abs(xl.dot(humerus, left))))),
+        "elbow_axis_off_lateral_deg": float(np.degrees(np.arccos(abs(xl.dot(elbow_ax, left))))),
         "forearm_axis_world": fa.tolist(),
     }
     return Posture(arm={k: float(v) for k, v in arm.items()}, qpos=qpos, anterior_world=anterior,

@@ -7,15 +7,17 @@ import time
 
 import numpy as np
 
-from .. import muscle_paths
-from . import (arm_posture, data_checks, inertia, muscle_sources, muscles, myosim, passive, path_fit,
-               postures, sampling, segment_sources, tree)
+from . import (arm_posture, data_checks, exact_linalg as xl, inertia, muscle_sources, muscles, myosim,
+               passive, path_fit, postures, sampling, segment_sources, tree)
 
 FORMAT_VERSION = 1
 N_TRAIN, SEED_TRAIN = 3000, 2017
 N_TEST, SEED_TEST = 2000, 1702          # held-out postures: a different seed
-SIGNIFICANT_DIGITS = 12                 # written precision: far below any physical meaning,
-                                        # and immune to last-bit noise of threaded BLAS
+SIGNIFICANT_DIGITS = 12                 # written precision: far below any physical meaning.
+                                        # Rounding alone would not make the file the same on
+                                        # every machine (a value near a boundary flips): the
+                                        # derivation's products and solves are exact_linalg's,
+                                        # not BLAS's, so every digit is
 
 FINGERTIPS = {"thumb": "ip_flexion", "index": "md2_flexion", "middle": "md3_flexion",
               "ring": "md4_flexion", "little": "md5_flexion"}
@@ -112,7 +114,7 @@ def derive(model_name: str = "hand24", log=_log_default) -> dict:
         "dof_count_note": DOF_COUNT_NOTE,
         # the body was turned by `tilt` in a fixed gravity field: in the un-turned model's
         # world gravity is tilt^T g, and in the base frame world_from_base^T of that
-        "gravity": posture.world_from_base.T @ (posture.tilt.T @ model.opt.gravity),
+        "gravity": xl.matvec(posture.world_from_base.T, xl.matvec(posture.tilt.T, model.opt.gravity)),
         "dofs": dofs,
         "bodies": bodies,
         "muscles": mus,
@@ -157,7 +159,7 @@ def source_block(p: arm_posture.Posture) -> dict:
                                   "y left, z up) in MuJoCo world coordinates of the posed "
                                   "myoarm_r model: v_world = R v_base"),
         "base_origin_world": p.base_origin_world,
-        "forearm_axis_base": p.world_from_base.T @ np.array(p.notes["forearm_axis_world"]),
+        "forearm_axis_base": xl.matvec(p.world_from_base.T, np.array(p.notes["forearm_axis_world"])),
         "palm_faces": p.palm_faces,
         "palm_normal_base": p.palm_normal_base,
     }
@@ -229,7 +231,7 @@ def _rest_fibre(fit, cr, q_rest, p) -> dict:
     """Fibre length (L_CEopt, tendon at its slack length) at the passive posture q_pep."""
     if q_rest is None:
         return {}
-    L, _ = muscle_paths.evaluate(fit.exponents, fit.coefficients, np.asarray(q_rest)[cr][None, :], order=1)
+    L, _ = path_fit.evaluate(fit.exponents, fit.coefficients, np.asarray(q_rest)[cr][None, :])
     s = (float(L[0]) - p["l_slack"]) / p["l_ceopt"]
     return {"at_q_pep": float(np.sqrt(max(s, 0.0) ** 2 + np.sin(p["pennation_opt"]) ** 2))}
 

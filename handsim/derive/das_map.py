@@ -39,6 +39,9 @@ from functools import lru_cache
 
 import numpy as np
 
+from .. import muscle_paths
+from . import exact_linalg as xl
+
 SOURCE_FILE = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))),
                            "data", "sources", "das_hand.json")
 
@@ -95,18 +98,26 @@ def their_length(m: dict, q_ours: dict[str, np.ndarray]) -> np.ndarray:
     cols = muscle_columns(m)
     n = len(next(iter(q_ours.values())))
     Q = np.column_stack([sign * np.asarray(q_ours.get(name, np.zeros(n))) for name, sign in cols])
-    E = np.asarray(m["lparams"], dtype=float)
-    c = np.asarray(m["lcoefs"], dtype=float)
-    return (np.prod(Q[:, None, :] ** E[None, :, :], axis=2)) @ c
+    return _polynomial(Q, m["lparams"], m["lcoefs"])
 
 
 def our_length(mus: dict, dof_names: list[str], q_ours: dict[str, np.ndarray]) -> np.ndarray:
     """Our muscle-tendon length (m) from a model-JSON muscle record (docs/model_json.md)."""
     n = len(next(iter(q_ours.values())))
     Q = np.column_stack([np.asarray(q_ours.get(dof_names[j], np.zeros(n))) for j in mus["dofs"]])
-    E = np.asarray(mus["exponents"], dtype=float)
-    c = np.asarray(mus["coefficients"], dtype=float)
-    return (np.prod(Q[:, None, :] ** E[None, :, :], axis=2)) @ c
+    return _polynomial(Q, mus["exponents"], mus["coefficients"])
+
+
+def _polynomial(Q: np.ndarray, exponents, coefficients) -> np.ndarray:
+    """sum_k c_k prod_j Q[:, j]^e_kj.  The powers are integer powers by repeated products
+    (muscle_paths.basis, as the fit evaluates them) and the sum over k is exact_linalg's, not
+    BLAS: the rebasing's moment arms are differences of these lengths over 2e-6 rad, which
+    magnify a last-bit change 1e5-fold into the written digits."""
+    E = np.asarray(exponents, dtype=float)
+    Ei = E.astype(int)
+    if not np.array_equal(Ei, E) or (Ei < 0).any():
+        raise ValueError("path polynomial exponents must be non-negative integers")
+    return xl.matvec(muscle_paths.basis(Ei, Q, order=0), np.asarray(coefficients, dtype=float))
 
 
 def moment_arms(length_fn, q_ours: dict[str, np.ndarray], names, dq: float = 1e-6) -> np.ndarray:

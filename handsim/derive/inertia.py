@@ -15,7 +15,9 @@ import mujoco
 import numpy as np
 import trimesh
 
-from . import data_checks, myosim
+# products in exact_linalg, not numpy's @ / np.dot (BLAS): what is derived here is written to
+# the model file, whose bits must not depend on the machine's BLAS kernel or thread count
+from . import data_checks, exact_linalg as xl, myosim
 from .tree import quat_mat
 
 PLACEHOLDER = 1e-4
@@ -55,7 +57,7 @@ def bone_meshes(spec: mujoco.MjSpec, body_name: str) -> list[dict]:
 
 def load_mesh_in_body(m: dict) -> trimesh.Trimesh:
     raw = trimesh.load(os.path.join(myosim.meshes_dir(), m["file"]), force="mesh")
-    v = (raw.vertices * m["scale"]) @ m["rot"].T + m["pos"]
+    v = xl.matmul(raw.vertices * m["scale"], m["rot"].T) + m["pos"]
     return trimesh.Trimesh(vertices=v, faces=raw.faces, process=False)
 
 
@@ -76,7 +78,7 @@ def mesh_solid(m: dict):
 
 def _compiled(model, b):
     R = quat_mat(model.body_iquat[b])
-    return model.body_ipos[b].copy(), R @ np.diag(model.body_inertia[b]) @ R.T
+    return model.body_ipos[b].copy(), xl.matmul(xl.matmul(R, np.diag(model.body_inertia[b])), R.T)
 
 
 def _is_placeholder(sb) -> bool:
@@ -153,7 +155,7 @@ def composite(parts) -> tuple[float, np.ndarray, np.ndarray]:
     I = np.zeros((3, 3))
     for m, x, Ib in parts:
         d = np.asarray(x) - c
-        I += Ib + m * (np.dot(d, d) * np.eye(3) - np.outer(d, d))
+        I += Ib + m * (xl.dot(d, d) * np.eye(3) - np.outer(d, d))
     return mt, c, I
 
 
@@ -165,7 +167,8 @@ def link_inertias(tree_bodies: list[dict], inertials: dict, ndof: int) -> list[t
             continue
         ib = inertials[b["name"]]
         R, p = b["rot"], b["pos"]
-        parts[b["link"]].append((ib["mass"], p + R @ ib["com"], R @ ib["inertia"] @ R.T))
+        parts[b["link"]].append((ib["mass"], p + xl.matvec(R, ib["com"]),
+                                  xl.matmul(xl.matmul(R, ib["inertia"]), R.T)))
     return [composite(p) for p in parts]
 
 
@@ -174,6 +177,6 @@ def fingertip(mesh: dict) -> np.ndarray:
     along the bone axis, taken as origin -> mesh centroid."""
     tm = load_mesh_in_body(mesh)
     vol, c, _, _ = mesh_solid(mesh)
-    axis = c / np.linalg.norm(c)
+    axis = c / xl.norm(c)
     v = np.asarray(tm.vertices)
-    return v[int(np.argmax(v @ axis))].copy()
+    return v[int(np.argmax(xl.matvec(v, axis)))].copy()

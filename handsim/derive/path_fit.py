@@ -4,6 +4,11 @@ Terms are chosen by forward greedy selection (orthogonal least squares): at each
 the monomial that most reduces the stacked length + moment-arm residual is added, until
 the training errors are well inside the targets.  Fewer terms make the simulation
 faster; the test-set errors are measured on postures the fit never saw.
+
+Every product and solve goes through handsim.derive.exact_linalg rather than BLAS/LAPACK:
+the greedy scores compare candidates whose drops differ in late digits, and the final
+coefficients are written to 12 digits, so BLAS's kernel- and thread-dependent summation
+order would make the model file depend on the machine.
 """
 
 from __future__ import annotations
@@ -14,6 +19,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from handsim import muscle_paths
+
+from . import exact_linalg as xl
 
 # A DoF is "crossed" if its moment arm ever exceeds this (m).  0.05 mm x the largest
 # range (1.57 rad) changes the length by < 0.1 mm: below what the fit resolves anyway.
@@ -76,14 +83,14 @@ def greedy_select(A: np.ndarray, y: np.ndarray, n_len: int, w: float, max_terms:
     last STALL_WINDOW terms together cut |r|^2 by less than STALL_GAIN (the rest is not
     polynomial: wrapping surfaces), or at max_terms; trailing terms that bought less
     than STALL_GAIN are dropped again."""
-    norms = np.linalg.norm(A, axis=0)
+    norms = xl.column_norms(A)
     An = A / np.where(norms > 0, norms, 1.0)
     rows, K = An.shape
     Qb = np.empty((rows, min(max_terms, K)))
     nrm = np.where(norms > 0, 1.0, 0.0)        # |a_k - Q Q^T a_k|^2 for unit columns
     r = y.copy()
     chosen: list[int] = []
-    history = [float(r @ r)]
+    history = [xl.dot(r, r)]
     while len(chosen) < Qb.shape[1]:
         if chosen:
             if _rms(r[:n_len]) <= length_target and _rms(r[n_len:]) / w <= moment_target:
@@ -95,23 +102,24 @@ def greedy_select(A: np.ndarray, y: np.ndarray, n_len: int, w: float, max_terms:
             ok[chosen] = False
             if not ok.any():
                 break
-            cor = An.T @ r
+            cor = xl.vecmat(r, An)
             score = np.where(ok, cor ** 2 / np.where(ok, nrm, 1.0), -1.0)
             k = int(np.argmax(score))
         else:
             k = 0   # the constant term: lengths are ~0.3 m, everything else is a correction
         s = len(chosen)
         u = An[:, k].copy()
-        for _ in range(2):
-            u -= Qb[:, :s] @ (Qb[:, :s].T @ u)
-        u /= np.linalg.norm(u)
+        if s:
+            for _ in range(2):
+                u -= xl.matvec(Qb[:, :s], xl.vecmat(u, Qb[:, :s]))
+        u /= xl.norm(u)
         Qb[:, s] = u
         for _ in range(2):
-            r -= u * (u @ r)
-        v = u @ An
+            r -= u * xl.dot(u, r)
+        v = xl.vecmat(u, An)
         nrm = nrm - v ** 2
         chosen.append(k)
-        history.append(float(r @ r))
+        history.append(xl.dot(r, r))
     # drop trailing terms that together bought less than STALL_GAIN of the final residual
     final = history[len(chosen)]
     keep = len(chosen)
@@ -134,7 +142,7 @@ def fit_polynomial(qc: np.ndarray, L: np.ndarray, dL: np.ndarray) -> Fit:
         phi, dphi = muscle_paths.basis(E, qc, order=1)
         A, y = _stack(phi, dphi, L, dL, w)
         chosen = sorted(greedy_select(A, y, n, w, MAX_TERMS))
-        coef = np.linalg.lstsq(A[:, chosen], y, rcond=None)[0]
+        coef = xl.lstsq(A[:, chosen], y)
         fit = Fit(E[chosen], coef, degree)
         err = errors(fit, qc, L, dL)
         if (err["length_rms"] <= DEGREE5_NEEDED * TEST_LENGTH_RMS
@@ -143,9 +151,18 @@ def fit_polynomial(qc: np.ndarray, L: np.ndarray, dL: np.ndarray) -> Fit:
     return fit
 
 
+def evaluate(exponents, coefficients, qc) -> tuple[np.ndarray, np.ndarray]:
+    """Length (n,) and gradient dL/dq (n, M) at qc (n, M): muscle_paths.evaluate with
+    exact_linalg's sums, for the numbers the derivation writes (fit statistics, fibre
+    lengths)."""
+    c = np.asarray(coefficients, dtype=float)
+    phi, dphi = muscle_paths.basis(exponents, qc, order=1)
+    return xl.matvec(phi, c), xl.contract(dphi, c, axis=1)
+
+
 def errors(fit: Fit, qc, L, dL) -> dict:
     """Length and moment-arm errors (m) of a fit against reference samples."""
-    Lp, g = muscle_paths.evaluate(fit.exponents, fit.coefficients, qc, order=1)
+    Lp, g = evaluate(fit.exponents, fit.coefficients, qc)
     el, em = Lp - L, g - dL
     return {"length_rms": _rms(el), "length_max": float(np.abs(el).max()),
             "moment_arm_rms": _rms(em), "moment_arm_max": float(np.abs(em).max())}

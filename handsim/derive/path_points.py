@@ -22,7 +22,9 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from . import arm_posture, muscles, myosim, tree
+# products in exact_linalg, not numpy's @ / np.dot (BLAS): what is derived here is written to
+# the model file, whose bits must not depend on the machine's BLAS kernel or thread count
+from . import arm_posture, exact_linalg as xl, muscles, myosim, tree
 
 FORMAT_VERSION = 1
 
@@ -43,7 +45,7 @@ def derive_paths(model_name: str = "hand24") -> dict:
         body = myosim.body_name(model, int(model.site_bodyid[sid]))
         if body in bodies:
             return {"body": body, "pos": model.site_pos[sid].copy()}
-        return {"body": None, "pos": Rwb.T @ (data.site_xpos[sid] - origin)}
+        return {"body": None, "pos": xl.matvec(Rwb.T, data.site_xpos[sid] - origin)}
 
     out = []
     for name, mj in muscles.MODELS[model_name]:
@@ -65,8 +67,8 @@ def derive_paths(model_name: str = "hand24") -> dict:
             if body in bodies:
                 pos, rot = model.geom_pos[obj].copy(), tree.quat_mat(model.geom_quat[obj])
             else:
-                pos = Rwb.T @ (data.geom_xpos[obj] - origin)
-                rot = Rwb.T @ data.geom_xmat[obj].reshape(3, 3)
+                pos = xl.matvec(Rwb.T, data.geom_xpos[obj] - origin)
+                rot = xl.matmul(Rwb.T, data.geom_xmat[obj].reshape(3, 3))
                 body = None
             side_id = int(model.wrap_prm[w])
             path.append({"kind": "sphere" if typ == int(mujoco.mjtWrap.mjWRAP_SPHERE) else "cylinder",

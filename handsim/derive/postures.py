@@ -31,13 +31,17 @@ near its flexion limit (thumb_misses_mm reports the distances). Thumb
 sign conventions in this model (from the moment arms of FPL, EPL, EPB, APL and from the
 forward kinematics): negative cmc_flexion, mp_flexion and ip_flexion flex the thumb
 (toward the little finger across the palm); positive cmc_abduction is palmar abduction.
-The solve is deterministic (fixed start, no randomness).
+The solve is deterministic (fixed start, no randomness) and machine-independent: the
+kinematics and the solver (a bounded Levenberg-Marquardt converged to round-off) use
+handsim.derive.exact_linalg, not BLAS/LAPACK, so the written angles are the same bits
+under any BLAS kernel or thread count.
 """
 
 from __future__ import annotations
 
 import numpy as np
-from scipy.optimize import least_squares
+
+from . import exact_linalg as xl
 
 DEG = np.pi / 180.0
 THUMB = ("cmc_flexion", "cmc_abduction", "mp_flexion", "ip_flexion")
@@ -75,7 +79,7 @@ POSTURES_SOURCE = (
 def _rot(axis, angle: float) -> np.ndarray:
     k = np.asarray(axis, float)
     K = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
-    return np.eye(3) + np.sin(angle) * K + (1 - np.cos(angle)) * K @ K
+    return np.eye(3) + np.sin(angle) * K + (1 - np.cos(angle)) * xl.matmul(K, K)
 
 
 def link_poses(dofs: list[dict], q) -> tuple[np.ndarray, np.ndarray]:
@@ -85,14 +89,14 @@ def link_poses(dofs: list[dict], q) -> tuple[np.ndarray, np.ndarray]:
     for i, d in enumerate(dofs):
         p = int(d["parent"])
         pp, pr = (np.zeros(3), np.eye(3)) if p < 0 else (pos[p], rot[p])
-        pos[i] = pp + pr @ np.asarray(d["pos"], float)
-        rot[i] = pr @ np.asarray(d["rot"], float).reshape(3, 3) @ _rot(d["axis"], q[i])
+        pos[i] = pp + xl.matvec(pr, np.asarray(d["pos"], float))
+        rot[i] = xl.matmul(xl.matmul(pr, np.asarray(d["rot"], float).reshape(3, 3)), _rot(d["axis"], q[i]))
     return pos, rot
 
 
 def point(dofs, q, link: int, local) -> np.ndarray:
     pos, rot = link_poses(dofs, q)
-    return pos[link] + rot[link] @ np.asarray(local, float)
+    return pos[link] + xl.matvec(rot[link], np.asarray(local, float))
 
 
 # --- the targets ---------------------------------------------------------------------------
@@ -107,48 +111,87 @@ def _thumb_tip(dofs, tips, q) -> np.ndarray:
     return point(dofs, q, tips["thumb"]["dof"], tips["thumb"]["pos"])
 
 
-def _solve_thumb(dofs, tips, q, miss, nominal_deg) -> np.ndarray:
+def _thumb_tip_jacobian(dofs, tips, q, idx) -> np.ndarray:
+    """d(thumb tip)/d q[idx] (3, len(idx)): a hinge on the tip's chain turns it about the
+    hinge's axis (in the base frame) through the hinge's origin, (axis x (tip - origin))."""
+    link = tips["thumb"]["dof"]
+    pos, rot = link_poses(dofs, q)
+    tip = pos[link] + xl.matvec(rot[link], np.asarray(tips["thumb"]["pos"], float))
+    chain, k = set(), link
+    while k >= 0:
+        chain.add(k)
+        k = int(dofs[k]["parent"])
+    cols = [np.cross(xl.matvec(rot[j], np.asarray(dofs[j]["axis"], float)), tip - pos[j])
+            if j in chain else np.zeros(3) for j in idx]
+    return np.column_stack(cols)
+
+
+def _solve_thumb(dofs, tips, q, miss, dmiss, nominal_deg) -> np.ndarray:
     """q with the four thumb angles that make miss(thumb tip) (metres, a vector) small,
-    pulled weakly toward the nominal thumb pose; bounded inside the joint ranges."""
+    pulled weakly toward the nominal thumb pose; bounded inside the joint ranges.  dmiss(p)
+    is d miss / d p."""
     names = [d["name"] for d in dofs]
     idx = [names.index(n) for n in THUMB]
     lo = np.array([dofs[i]["range"][0] for i in idx]) + RANGE_MARGIN * DEG
     hi = np.array([dofs[i]["range"][1] for i in idx]) - RANGE_MARGIN * DEG
     nominal = np.array([nominal_deg[n] for n in THUMB]) * DEG
 
-    def residual(z):
+    def at(z):
         qq = q.copy()
         qq[idx] = z
-        return np.concatenate([miss(_thumb_tip(dofs, tips, qq)), THUMB_PULL * (z - nominal)])
+        return qq
 
-    sol = least_squares(residual, np.clip(nominal, lo, hi), bounds=(lo, hi), xtol=1e-12, ftol=1e-12, gtol=1e-12)
+    def residual(z):
+        return np.concatenate([miss(_thumb_tip(dofs, tips, at(z))), THUMB_PULL * (z - nominal)])
+
+    def jacobian(z):
+        qq = at(z)
+        Jp = _thumb_tip_jacobian(dofs, tips, qq, idx)
+        return np.vstack([xl.matmul(dmiss(_thumb_tip(dofs, tips, qq)), Jp), THUMB_PULL * np.eye(len(idx))])
+
+    # exact_linalg's bounded Levenberg-Marquardt, not scipy's least_squares (LAPACK inside,
+    # and a tolerance-based stop ~5e-8 rad short of the minimum, so digits 9-12 followed the
+    # machine's BLAS): a fixed iteration rule, converged to round-off.  The Jacobian is
+    # analytic: with central differences the stationary point moves by up to ~1e-9 rad with
+    # the difference step (B's residual is 9 mm and the nominal-pose pull is weak).
+    z, _ = xl.least_squares_box(residual, nominal, lo, hi, jac=jacobian)
     q = q.copy()
-    q[idx] = sol.x
+    q[idx] = z
     return q
 
 
 def _nearest_on_segment(a, b, p) -> np.ndarray:
-    s = np.clip((p - a) @ (b - a) / ((b - a) @ (b - a)), 0.0, 1.0)
+    s = np.clip(xl.dot(p - a, b - a) / xl.dot(b - a, b - a), 0.0, 1.0)
     return a + s * (b - a)
+
+
+def _segment_miss_jacobian(a, b, p) -> np.ndarray:
+    """d (p - nearest point of segment ab) / d p: the projection off the segment's direction
+    where the nearest point is inside it, the identity where it is an end point."""
+    t = xl.dot(p - a, b - a) / xl.dot(b - a, b - a)
+    if 0.0 < t < 1.0:
+        return np.eye(3) - np.outer(b - a, b - a) / xl.dot(b - a, b - a)
+    return np.eye(3)
 
 
 def _radial_axis(dofs, q, link: int, radial_hint) -> np.ndarray:
     """The link's hinge axis in the base frame, pointing to the radial (thumb) side."""
     _, rot = link_poses(dofs, q)
-    a = rot[link] @ np.asarray(dofs[link]["axis"], float)
-    a /= np.linalg.norm(a)
-    return a if a @ radial_hint >= 0 else -a
+    a = xl.matvec(rot[link], np.asarray(dofs[link]["axis"], float))
+    a /= xl.norm(a)
+    return a if xl.dot(a, np.asarray(radial_hint, float)) >= 0 else -a
 
 
 def _targets(dofs, tips, palm_normal):
-    """{letter: (finger angles q, miss function of the thumb tip or None, nominal thumb)}."""
+    """{letter: (finger angles q, miss function of the thumb tip or None, its derivative
+    d miss / d tip, nominal thumb)}."""
     names = [d["name"] for d in dofs]
     i = {n: k for k, n in enumerate(names)}
     base = np.zeros(len(dofs))
-    n_palm = np.asarray(palm_normal, float) / np.linalg.norm(palm_normal)
+    n_palm = np.asarray(palm_normal, float) / xl.norm(np.asarray(palm_normal, float))
     pos0, _ = link_poses(dofs, base)
     radial = pos0[i["mcp2_flexion"]] - pos0[i["mcp5_flexion"]]    # little -> index MCP
-    radial /= np.linalg.norm(radial)
+    radial /= xl.norm(radial)
     out = {}
 
     q = base.copy()                 # A: fist, thumb pad on the radial side of the index middle phalanx
@@ -156,26 +199,27 @@ def _targets(dofs, tips, palm_normal):
     pos, _ = link_poses(dofs, q)
     side = PAD_OFFSET * _radial_axis(dofs, q, i["pm2_flexion"], radial)
     a, b = pos[i["pm2_flexion"]] + side, pos[i["md2_flexion"]] + side     # PIP to DIP joint
-    out["A"] = (q, lambda p, a=a, b=b: p - _nearest_on_segment(a, b, p), THUMB_NOMINAL["A"])
+    out["A"] = (q, lambda p, a=a, b=b: p - _nearest_on_segment(a, b, p),
+                lambda p, a=a, b=b: _segment_miss_jacobian(a, b, p), THUMB_NOMINAL["A"])
 
     q = base.copy()                 # B: straight fingers, thumb tip on the palm at the ring MCP
     _fingers(names, q, STRAIGHT)
     pos, _ = link_poses(dofs, q)
     target = pos[i["mcp4_flexion"]] + PALM_OFFSET * n_palm
-    out["B"] = (q, lambda p, t=target: p - t, THUMB_NOMINAL["B"])
+    out["B"] = (q, lambda p, t=target: p - t, lambda p: np.eye(3), THUMB_NOMINAL["B"])
 
     q = base.copy()                 # C: cylinder grasp, thumb tip C_GAP from the index tip, in its plane
     _fingers(names, q, CYLINDER)
     tip = point(dofs, q, tips["index"]["dof"], tips["index"]["pos"])
-    out["C"] = (q, lambda p, t=tip: np.array([np.linalg.norm(p - t) - C_GAP, (p - t) @ radial]),
-                THUMB_NOMINAL["C"])
+    out["C"] = (q, lambda p, t=tip: np.array([xl.norm(p - t) - C_GAP, xl.dot(p - t, radial)]),
+                lambda p, t=tip: np.vstack([(p - t) / xl.norm(p - t), radial]), THUMB_NOMINAL["C"])
 
     q = base.copy()                 # L: index straight, others fisted, thumb extended and abducted
     _fingers(names, q, FIST, digits=(3, 4, 5))
     _fingers(names, q, STRAIGHT, digits=(2,))
     for n, v in THUMB_L.items():
         q[i[n]] = v * DEG
-    out["L"] = (q, None, None)
+    out["L"] = (q, None, None, None)
     return out
 
 
@@ -183,9 +227,9 @@ def derive_postures(dofs: list[dict], tips: dict, palm_normal) -> dict[str, dict
     """{letter: {dof name: angle (rad)}} for every DoF, letters A, B, C and L."""
     names = [d["name"] for d in dofs]
     out = {}
-    for letter, (q, miss, nominal) in _targets(dofs, tips, palm_normal).items():
+    for letter, (q, miss, dmiss, nominal) in _targets(dofs, tips, palm_normal).items():
         if miss is not None:
-            q = _solve_thumb(dofs, tips, q, miss, nominal)
+            q = _solve_thumb(dofs, tips, q, miss, dmiss, nominal)
         for k, d in enumerate(dofs):
             lo, hi = d["range"]
             if not lo <= q[k] <= hi:
@@ -199,9 +243,9 @@ def thumb_misses_mm(dofs: list[dict], tips: dict, palm_normal, postures: dict) -
     contact point; C: the gap and in-plane errors), for the documentation."""
     names = [d["name"] for d in dofs]
     out = {}
-    for letter, (_, miss, _) in _targets(dofs, tips, palm_normal).items():
+    for letter, (_, miss, _, _) in _targets(dofs, tips, palm_normal).items():
         if miss is None or letter not in postures:
             continue
         q = np.array([postures[letter][n] for n in names])
-        out[letter] = float(np.linalg.norm(miss(_thumb_tip(dofs, tips, q))) * 1e3)
+        out[letter] = float(xl.norm(miss(_thumb_tip(dofs, tips, q))) * 1e3)
     return out

@@ -21,7 +21,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from . import das_map, data_checks, inertia
+# products in exact_linalg, not numpy's @ / np.dot (BLAS): what is derived here is written to
+# the model file, whose bits must not depend on the machine's BLAS kernel or thread count
+from . import das_map, data_checks, exact_linalg as xl, inertia
 
 CARPUS = "cpitte"
 CARPALS = ("lunate_r", "scaphoid_r", "pisiform_r", "triquetrum_r", "capitate_r",
@@ -68,7 +70,7 @@ def segment_inertials(meshes: dict[str, list[dict]], segments: list[dict] | None
         density = data_checks.check_density(b, mass, vol)
         com = np.asarray(s["mass_center"], dtype=float)
         I = np.asarray(s["inertia"], dtype=float)
-        off = float(np.linalg.norm(com - c))
+        off = xl.norm(com - c)
         if off <= FRAME_TOLERANCE and inertia.is_physical(I):
             src = (f"{SOURCE}: segment {name} mass, com and inertia (same frame: com {off * 1e3:.1f} mm "
                    f"from the bone mesh centroid)")

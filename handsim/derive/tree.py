@@ -12,7 +12,9 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-from . import myosim
+# products in exact_linalg, not numpy's @ / np.dot (BLAS): what is derived here is written to
+# the model file, whose bits must not depend on the machine's BLAS kernel or thread count
+from . import exact_linalg as xl, myosim
 
 # (our name, myo-sim joint name), in the model's DoF order.  myo-sim is not consistent
 # about the "_r" suffix (md3_flexion and pm4_flexion lack it), so it is spelled out.
@@ -52,8 +54,8 @@ def relative_frame(model: mujoco.MjModel, ancestor: int, body: int):
         b = model.body_parentid[b]
     p, R = np.zeros(3), np.eye(3)
     for c in reversed(chain):
-        p = p + R @ model.body_pos[c]
-        R = R @ quat_mat(model.body_quat[c])
+        p = p + xl.matvec(R, model.body_pos[c])
+        R = xl.matmul(R, quat_mat(model.body_quat[c]))
     return p, R
 
 
@@ -134,11 +136,11 @@ def build_tree(model: mujoco.MjModel, posture) -> dict:
             if parent < 0:
                 # joint frame in the base frame, at the posed arm
                 R = data.xmat[b].reshape(3, 3)
-                pos = Rwb.T @ (data.xpos[b] - posture.base_origin_world)
-                rot = Rwb.T @ R
+                pos = xl.matvec(Rwb.T, data.xpos[b] - posture.base_origin_world)
+                rot = xl.matmul(Rwb.T, R)
             else:
                 pos, rot = relative_frame(model, link_body(parent), b)
-        axis = model.jnt_axis[j] / np.linalg.norm(model.jnt_axis[j])
+        axis = model.jnt_axis[j] / xl.norm(model.jnt_axis[j])
         dofs.append({"name": name, "mujoco_joint": jname, "parent": int(parent), "pos": pos,
                      "rot": rot, "axis": axis, "range": model.jnt_range[j].copy(), "body": b})
     for i, d in enumerate(dofs):
@@ -149,8 +151,8 @@ def build_tree(model: mujoco.MjModel, posture) -> dict:
         i = link_of_body(b)
         if i < 0:
             R = data.xmat[b].reshape(3, 3)
-            pos = Rwb.T @ (data.xpos[b] - posture.base_origin_world)
-            rot = Rwb.T @ R
+            pos = xl.matvec(Rwb.T, data.xpos[b] - posture.base_origin_world)
+            rot = xl.matmul(Rwb.T, R)
         else:
             pos, rot = relative_frame(model, link_body(i), b)
         bodies.append({"id": b, "name": myosim.body_name(model, b), "link": i, "pos": pos, "rot": rot})
