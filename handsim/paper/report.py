@@ -181,9 +181,10 @@ def posture_section(res: dict, figs: dict) -> str:
                      "views, as the paper's figure 1)"), ""]
     text += [
         "Active equilibrium (eq 8): f(x, 0, u) = 0 with 0 <= u <= 1, lexicographic: first the smallest posture "
-        "error (sum of squared angle errors) an equilibrium allows (penalty continuation with scipy's bounded "
-        "least squares from three fixed starts), then the least or the most sum of u^2 (SLSQP, angles held at "
-        "the first stage's solution); a Newton polish on q makes the residual exact. "
+        "error (sum of squared angle errors) an equilibrium allows (digit by digit from fixed starts, then the "
+        "wrist, then the whole hand's KKT conditions by Newton), then the least or the most sum of u^2 with the "
+        "angles pulled to the first stage's; every answer is a strict KKT point, so it is the same on every "
+        "machine to round-off; a Newton polish on q makes the residual exact. "
         "`handsim.equilibrium.equilibrium(model, posture, effort)`.",
         "",
     ]
