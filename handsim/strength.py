@@ -214,8 +214,39 @@ def place_thumb(model: Model, q, target, facing=None, q_ref_deg=None) -> np.ndar
 
     sol = least_squares(resid, np.clip(ref, lo, hi), bounds=(lo, hi), xtol=1e-12, ftol=1e-12)
     out = np.array(q, float)
-    out[idx] = sol.x
+    out[idx] = _polish_on_box(resid, sol.x, lo, hi)
     return out
+
+
+def _polish_on_box(resid, x, lo, hi, iterations: int = 50, step: float = 1e-7) -> np.ndarray:
+    """Projected Gauss-Newton from a least-squares solution to its stationary point on the
+    box: a variable at a bound whose gradient points out of the box is held there, the
+    others take Gauss-Newton steps until one moves nothing by more than 1e-13 rad.
+    scipy's trust region stops near bounds where its tolerances say (0.09 mm apart in a
+    thumb placement under two OpenBLAS kernels); the stationary point is one point."""
+    x = np.clip(np.asarray(x, float), lo, hi)
+    for _ in range(iterations):
+        r = resid(x)
+        J = np.empty((r.size, x.size))
+        for j in range(x.size):           # central differences, kept inside the box
+            h = step
+            xp, xm = x.copy(), x.copy()
+            xp[j] = min(x[j] + h, hi[j])
+            xm[j] = max(x[j] - h, lo[j])
+            J[:, j] = (resid(xp) - resid(xm)) / (xp[j] - xm[j])
+        g = J.T @ r
+        held = ((x <= lo) & (g > 0)) | ((x >= hi) & (g < 0))
+        free = np.flatnonzero(~held)
+        if free.size == 0:
+            break
+        d = np.linalg.solve(J[:, free].T @ J[:, free], -g[free])
+        x_new = x.copy()
+        x_new[free] = np.clip(x[free] + d, lo[free], hi[free])
+        moved = float(np.abs(x_new - x).max())
+        x = x_new
+        if moved <= 1e-13:
+            break
+    return x
 
 
 # --- the tests ----------------------------------------------------------------------------
