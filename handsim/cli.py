@@ -31,7 +31,7 @@ JOBS = {
     "platforms": ("handsim.platforms", "the platforms build_fmu.py --platforms builds for"),
     "check-fmu": ("handsim.fmu_binaries", "check an FMU's binaries: format, exports, oldest OS, fmpy's validator"),
     "cross-check": ("handsim.cross_check", "the paper's test through the ARM builds under qemu-user"),
-    "controller-fmu": ("handsim.controller_fmu", "build the PD posture controller FMU (HandPD.fmu) for a posture"),
+    "controller-fmu": ("handsim.controller_fmu", "build the posture controller FMU (HandPD.fmu: LQR or PD)"),
     "sensitivity": ("handsim.sensitivity.__main__", "global sensitivity of the equilibria's stability (Dask, SALib)"),
     "ssp-example": ("handsim.ssp_example", "HandSim + HandPD as an SSP system, run in ecos and fmpy, compared"),
 }

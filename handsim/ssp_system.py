@@ -1,4 +1,4 @@
-"""Write the SSP 1.0 system of the HandSim FMU and the PD posture controller FMU.
+"""Write the SSP 1.0 system of the HandSim FMU and the posture controller FMU.
 
 An .ssp is a zip holding ``SystemStructure.ssd`` and the FMUs under ``resources/``. The
 system here has two components:
@@ -10,7 +10,9 @@ system here has two components:
   the design's;
 
 and the connections ``hand.q.<dof> -> controller.q.<dof>``, ``hand.qd.<dof> ->
-controller.qd.<dof>``, ``controller.excitation.<muscle> -> hand.excitation.<muscle>`` and
+controller.qd.<dof>``, ``hand.activation.<muscle> -> controller.activation.<muscle>``,
+``hand.force.<muscle> -> controller.force.<muscle>`` (the controller's law reads the
+muscles' state too), ``controller.excitation.<muscle> -> hand.excitation.<muscle>`` and
 ``controller.fingertip_force.<tip>.<axis> -> hand.fingertip_force.<tip>.<axis>``.
 
 The parameter values are inline in the SSD (ssd:ParameterValues, SSP 1.0 section 5.3.5),
@@ -53,6 +55,8 @@ def connections(dof_names, muscle_names, tip: str) -> list[Connection]:
     """Every connection of the system, in the order they are written."""
     out = [Connection(HAND, f"q.{n}", CONTROLLER, f"q.{n}") for n in dof_names]
     out += [Connection(HAND, f"qd.{n}", CONTROLLER, f"qd.{n}") for n in dof_names]
+    out += [Connection(HAND, f"activation.{n}", CONTROLLER, f"activation.{n}") for n in muscle_names]
+    out += [Connection(HAND, f"force.{n}", CONTROLLER, f"force.{n}") for n in muscle_names]
     out += [Connection(CONTROLLER, f"excitation.{n}", HAND, f"excitation.{n}") for n in muscle_names]
     out += [Connection(CONTROLLER, f"fingertip_force.{tip}.{a}", HAND, f"fingertip_force.{tip}.{a}") for a in AXES]
     return out

@@ -1,6 +1,8 @@
-"""The SSP example: the PD controller FMU against its Python law, the .ssp's structure, the
-system run in ecos and in the fmpy master (same trajectory), the hold of posture B against
-the fingertip pulse, and fmu-manipulation-toolbox's checker on both FMUs."""
+"""The SSP example: the controller FMU against its Python law, the linear analysis behind the
+LQR law (the PD cannot hold posture B, the LQR's loop is stable with margin), the .ssp's
+structure, the system run in ecos and in the fmpy master (same trajectory), the hold of
+posture B against the fingertip pulse and its robustness, and fmu-manipulation-toolbox's
+checker on both FMUs."""
 from __future__ import annotations
 
 import shutil
@@ -16,8 +18,9 @@ from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Slave
 from fmpy.validation import validate_fmu
 
-from handsim import controller_fmu, ssp_example, ssp_system
+from handsim import controller_fmu, posture_lqr, ssp_example, ssp_system
 from handsim.controller_fmu import ControllerError, Design
+from handsim.posture_lqr import Gains, Weights
 from handsim.ssp_master import run_ssp
 
 
@@ -38,13 +41,21 @@ def live_fmpy_logger():
     return cb
 
 
+def synthetic_gains(scale=1.0, nq=3, nm=4) -> Gains:
+    rng = np.random.default_rng(11)
+    return Gains(q=scale * rng.normal(0, 30, (nm, nq)), qd=scale * rng.normal(0, 2, (nm, nq)),
+                 a=scale * rng.normal(0, 3, (nm, nm)), force=scale * rng.normal(0, 0.2, (nm, nm)),
+                 u=scale * rng.normal(0, 0.5, (nm, nm)))
+
+
 def synthetic_design(**kw) -> Design:
     """A small controller (3 DoFs, 4 muscles) with gains big enough that outputs clip at both bounds."""
     rng = np.random.default_rng(7)
     args = dict(model_name="toy", posture="T", effort="min", dof_names=("a", "b", "c"),
                 muscle_names=("m1", "m2", "m3", "m4"), target=rng.uniform(-0.5, 0.5, 3),
-                feedforward=rng.uniform(0.1, 0.6, 4), moment_arms=rng.uniform(-0.02, 0.02, (4, 3)),
-                kp=300.0, kd=20.0, tip="middle", pulse_start=0.03, pulse_duration=0.02, pulse_force=(0.1, -0.2, 0.3))
+                feedforward=rng.uniform(0.1, 0.6, 4), activations=rng.uniform(0.1, 0.6, 4),
+                forces=rng.uniform(1.0, 20.0, 4), gains=synthetic_gains(), tip="middle", pulse_start=0.03,
+                pulse_duration=0.02, pulse_force=(0.1, -0.2, 0.3))
     args.update(kw)
     return Design(**args)
 
@@ -64,34 +75,42 @@ def toy_fmu(tmp_path_factory) -> tuple[Design, Path]:
 
 
 def test_controller_outputs_are_the_law_and_the_pulse(toy_fmu, tmp_path):
-    """Every output after initialization and after each doStep equals Design.law of the inputs
-    set before it and Design.pulse at the step's end, to round-off; the random inputs drive
-    excitations to both clip bounds."""
+    """Every output after initialization and after each doStep equals Design.law_output of
+    the inputs set before it and the previous output (the feedforward at the start), to
+    the bit, and Design.pulse at the step's end; the random inputs drive excitations to
+    both clip bounds."""
     d, path = toy_fmu
     s, vr = _slave(path, tmp_path)
-    q_in = [vr[f"q.{n}"] for n in d.dof_names]
-    qd_in = [vr[f"qd.{n}"] for n in d.dof_names]
+    ins = {k: [vr[f"{k}.{n}"] for n in names] for k, names in
+           (("q", d.dof_names), ("qd", d.dof_names), ("activation", d.muscle_names), ("force", d.muscle_names))}
     u_out = [vr[f"excitation.{n}"] for n in d.muscle_names]
     f_out = [vr[f"fingertip_force.{d.tip}.{a}"] for a in "xyz"]
     rng = np.random.default_rng(1)
+
+    def inputs(spread):
+        vals = {"q": d.target + rng.normal(0, 0.05 * spread, 3), "qd": rng.normal(0, 0.5 * spread, 3),
+                "activation": np.clip(d.activations + rng.normal(0, 0.05 * spread, 4), 0, 1),
+                "force": d.forces + rng.normal(0, 2.0 * spread, 4)}
+        for k, v in vals.items():
+            s.setReal(ins[k], list(v))
+        return vals
+
     s.instantiate()
     s.setupExperiment(startTime=0.0)
     s.enterInitializationMode()
-    q, qd = d.target + rng.normal(0, 0.05, 3), rng.normal(0, 0.5, 3)
-    s.setReal(q_in, list(q))
-    s.setReal(qd_in, list(qd))
+    v = inputs(1.0)
     s.exitInitializationMode()
-    np.testing.assert_allclose(s.getReal(u_out), d.law(q, qd), rtol=0, atol=1e-14)
+    u = np.array(s.getReal(u_out))
+    np.testing.assert_array_equal(u, d.law_output(v["q"], v["qd"], v["activation"], v["force"], d.feedforward))
     seen_low = seen_high = False
     h, t, pulse_steps = 0.005, 0.0, 0
     for _ in range(20):
-        q, qd = d.target + rng.normal(0, 0.1, 3), rng.normal(0, 1.0, 3)
-        s.setReal(q_in, list(q))
-        s.setReal(qd_in, list(qd))
+        v = inputs(2.0)
         s.doStep(t, h)
         t += h
-        u = np.array(s.getReal(u_out))
-        np.testing.assert_allclose(u, d.law(q, qd), rtol=0, atol=1e-14)
+        u_new = np.array(s.getReal(u_out))
+        np.testing.assert_array_equal(u_new, d.law_output(v["q"], v["qd"], v["activation"], v["force"], u))
+        u = u_new
         f = np.array(s.getReal(f_out))
         np.testing.assert_array_equal(f, d.pulse(t))
         pulse_steps += bool(np.any(f))
@@ -103,6 +122,12 @@ def test_controller_outputs_are_the_law_and_the_pulse(toy_fmu, tmp_path):
     s.freeInstance()
 
 
+def test_at_the_equilibrium_the_output_is_the_feedforward():
+    d = synthetic_design()
+    u = d.law_output(d.target, np.zeros(3), d.activations, d.forces, d.feedforward)
+    np.testing.assert_array_equal(u, d.feedforward)
+
+
 def test_controller_refuses_bad_calls(toy_fmu, tmp_path, live_fmpy_logger):
     d, path = toy_fmu
     s, vr = _slave(path, tmp_path)
@@ -112,8 +137,8 @@ def test_controller_refuses_bad_calls(toy_fmu, tmp_path, live_fmpy_logger):
     s.exitInitializationMode()
     LOG.clear()
     with pytest.raises(FMICallException):        # a fixed parameter after initialization
-        s.setReal([vr["kp"]], [1.0])
-    assert "kp is a fixed parameter" in LOG[-1]
+        s.setReal([vr["pulse.start"]], [1.0])
+    assert "pulse.start is a fixed parameter" in LOG[-1]
     with pytest.raises(FMICallException):        # an output
         s.setReal([vr[f"excitation.{d.muscle_names[0]}"]], [0.5])
     assert f"excitation.{d.muscle_names[0]} is an output" in LOG[-1]
@@ -131,10 +156,15 @@ def test_controller_refuses_bad_calls(toy_fmu, tmp_path, live_fmpy_logger):
 
 
 def test_design_rejects_bad_input():
-    with pytest.raises(ControllerError, match="moment_arms"):
-        synthetic_design(moment_arms=np.zeros((3, 3)))
-    with pytest.raises(ControllerError, match="gains"):
-        synthetic_design(kp=-1.0)
+    g = synthetic_gains()
+    with pytest.raises(ControllerError, match="gains.q"):
+        synthetic_design(gains=Gains(q=np.zeros((3, 3)), qd=g.qd, a=g.a, force=g.force, u=g.u))
+    with pytest.raises(ControllerError, match="gains.force must be finite"):
+        synthetic_design(gains=Gains(q=g.q, qd=g.qd, a=g.a, force=np.full((4, 4), np.nan), u=g.u))
+    with pytest.raises(ControllerError, match="forces"):
+        synthetic_design(forces=np.zeros(3))
+    with pytest.raises(ControllerError, match="unknown law"):
+        synthetic_design(law="pid")
     with pytest.raises(ControllerError, match="fingertip"):
         synthetic_design(tip="toe")
     with pytest.raises(ControllerError, match="feedforward"):
@@ -143,7 +173,19 @@ def test_design_rejects_bad_input():
 
 def test_guid_follows_the_configuration():
     assert controller_fmu.guid(synthetic_design()) == controller_fmu.guid(synthetic_design())
-    assert controller_fmu.guid(synthetic_design()) != controller_fmu.guid(synthetic_design(kp=301.0))
+    assert controller_fmu.guid(synthetic_design()) != controller_fmu.guid(synthetic_design().scaled(1.01))
+    assert controller_fmu.guid(synthetic_design()) != controller_fmu.guid(
+        synthetic_design().with_feedforward_offset(0.01))
+
+
+def test_weights_and_pd_gains():
+    with pytest.raises(ValueError, match="angle"):
+        Weights(angle=0.0)
+    R = np.arange(12.0).reshape(4, 3)
+    g = posture_lqr.pd_gains(R, 20.0, 2.0, 4)
+    np.testing.assert_array_equal(g.q, 20.0 * R)
+    np.testing.assert_array_equal(g.qd, 2.0 * R)
+    assert not (g.a.any() or g.force.any() or g.u.any())
 
 
 # --- fmu-manipulation-toolbox's checker and fmpy's validator ------------------------------
@@ -171,7 +213,7 @@ def test_checker_catches_a_broken_description(toy_fmu, tmp_path):
         for item in src.infolist():
             data = src.read(item)
             if item.filename == "modelDescription.xml":
-                data = data.replace(b'name="kd"', b'name="kp"')
+                data = data.replace(b'name="pulse.duration"', b'name="pulse.start"')
             dst.writestr(item, data)
     r = fmutool_check(broken)
     assert r.returncode != 0, r.stdout + r.stderr
@@ -182,6 +224,21 @@ def test_checker_catches_a_broken_description(toy_fmu, tmp_path):
 @pytest.fixture(scope="module")
 def design_b(hand_model) -> Design:
     return controller_fmu.design(hand_model, "B")
+
+
+def test_the_pd_cannot_hold_b_and_the_lqr_loop_is_stable_with_margin(design_b, hand_model):
+    """The linear analysis behind the default law (handsim.posture_lqr): at posture B's
+    equilibrium the sampled loop with one step of delay is unstable under the PD law for
+    every gain pair tried, and stable under the LQR with every gain scaled from 0.5 to 2
+    (the robustness runs scale by 0.7 and 1.5)."""
+    d = design_b
+    assert d.law == "lqr"
+    R = hand_model.moment_arms(d.target)
+    for kp, kd in posture_lqr.PD_GAINS_TRIED:
+        assert posture_lqr.spectral_radius(d.plant, posture_lqr.pd_gains(R, kp, kd, hand_model.nmus)) > 1.0
+    assert posture_lqr.spectral_radius(d.plant, d.gains) < 1.0
+    lo, hi = posture_lqr.stable_scales(d.plant, d.gains)
+    assert lo <= 0.5 and hi >= 2.0
 
 
 @pytest.fixture(scope="module")
@@ -208,7 +265,7 @@ def test_ssp_structure(design_b, system_b):
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
     conns = ssd.system.connections
-    assert len(conns) == 2 * len(d.dof_names) + len(d.muscle_names) + 3
+    assert len(conns) == 2 * len(d.dof_names) + 3 * len(d.muscle_names) + 3
     for c in conns:
         assert causality[c.startElement][c.startConnector] == "output"
         assert causality[c.endElement][c.endConnector] == "input"
@@ -231,8 +288,9 @@ def test_write_ssp_is_atomic_and_names_a_missing_fmu(tmp_path, hand_fmu):
 def test_ecos_and_fmpy_master_agree_and_hold_posture_b(design_b, system_b, hand_fmu, tmp_path):
     """ecos and the fmpy master give the same trajectory, bit for bit (same binaries, same
     communication points, same inputs in the same order); the hand starts exactly at the
-    equilibrium and stays there to the pulse; the controller holds posture B within 2 deg
-    RMS over the joints at every point, where the same system without feedback does not."""
+    equilibrium and stays there to the pulse; the controller (the default, LQR) holds
+    posture B within 2 deg RMS over the joints at every point, where the same system
+    without feedback does not."""
     d = design_b
     res = ssp_example.run(d, tmp_path / "run", hand_fmu)
     (te, ve), (tf, vf) = res["trajectories"]["ecos"], res["trajectories"]["fmpy"]
@@ -245,14 +303,32 @@ def test_ecos_and_fmpy_master_agree_and_hold_posture_b(design_b, system_b, hand_
     on = ve[:, nq] != 0.0                                           # the pulse, x component
     assert on.sum() == round(d.pulse_duration / ssp_example.STEP)
     assert np.all(ve[on, nq] == d.pulse_force[0])
-    held = res["engines"]["ecos"]
-    assert held["peak_rms_deg"] <= ssp_example.HOLD_LIMIT_DEG and res["holds"]
-    assert 2.0 <= held["peak_rms_time"] <= 2.5                      # the pulse is what moves it
+    for engine in ("ecos", "fmpy"):
+        held = res["engines"][engine]
+        assert held["peak_rms_deg"] <= ssp_example.HOLD_LIMIT_DEG, (engine, held)
+        assert 2.0 <= held["peak_rms_time"] <= 2.5                  # the pulse is what moves it
+    assert res["holds"]
     # without feedback (feedforward only), the same pulse throws the hand off the posture
-    import dataclasses
-    open_loop = dataclasses.replace(d, kp=0.0, kd=0.0)
-    ol = ssp_example.run(open_loop, tmp_path / "open", hand_fmu, engines=("fmpy",))
+    ol = ssp_example.run(d.scaled(0.0), tmp_path / "open", hand_fmu, engines=("fmpy",))
     assert ol["engines"]["fmpy"]["peak_rms_deg"] > ssp_example.HOLD_LIMIT_DEG
+
+
+@pytest.mark.slow
+def test_the_hold_is_robust(design_b, hand_fmu, tmp_path):
+    """The robustness margin: with the feedforward excitations off by +0.02 and by -0.02
+    (clipped to 0..1; the hand still starts at the equilibrium, so the controller must hold
+    it against the wrong feedforward) and with every gain matrix scaled by 0.7 and by 1.5,
+    the system still holds posture B within 2 deg RMS over the joints at every point.
+    fmpy master only (ecos gives the same trajectory, tested above): four 5 s runs, about
+    10 s on an idle machine."""
+    cases = [c for c in ssp_example.ROBUSTNESS_CASES if c[0] != "nominal"]
+    assert len(cases) == 4
+    rows = ssp_example.robustness(design_b, tmp_path, hand_fmu, cases)
+    bad = [(r["case"], r["peak_rms_deg"]) for r in rows if not r["peak_rms_deg"] <= ssp_example.HOLD_LIMIT_DEG]
+    assert not bad, bad
+    assert all(r["holds"] for r in rows)
+    table = ssp_example.robustness_table(rows)
+    assert table.count("| yes |") == 4
 
 
 def test_ecos_ignores_the_parameter_set_unless_named(design_b, system_b):

@@ -1,24 +1,28 @@
-/* FMI 2.0 Co-Simulation posture controller for the HandSim FMU: a PD law from the hand's
- * joint angles and velocities to its muscle excitations, and a timed fingertip-force pulse.
+/* FMI 2.0 Co-Simulation posture controller for the HandSim FMU: a gain-matrix law from the
+ * hand's outputs to its muscle excitations, and a timed fingertip-force pulse.
  *
- *   u = clip(u_ff + R^T (kp (q* - q) - kd qd), 0, 1)
+ *   u_k = clip(u* - K_q (q - q*) - K_qd qd - K_a (a - a*) - K_F (F - F*) - K_u (u_{k-1} - u*), 0, 1)
  *
- * R (muscles x DoFs, m) are the muscles' moment arms at the target q*: a muscle is excited
- * in proportion to the joint torque it can contribute towards the target, so the law needs
- * no model inversion and keeps muscles pulling (excitations stay in 0..1).  u_ff are the
- * excitations of the active equilibrium at q*: with q = q* and qd = 0 the output is exactly
- * the equilibrium's excitation.
+ * q, qd, a and F are the hand's joint angles, velocities, muscle activations and forces at
+ * the communication point, u_{k-1} the controller's own previous output; q*, a*, F* and u*
+ * (the parameters target.*, target_activation.*, target_force.*, feedforward.*) are the
+ * posture's active equilibrium, so with the hand at rest there the output is exactly the
+ * equilibrium's excitation.  The gain matrices are handsim.controller_fmu's design: a
+ * discrete LQR on the hand's sampled, delayed linearisation at the equilibrium, or the PD
+ * law u* + R (kp (q* - q) - kd qd) (K_q = kp R, K_qd = kd R, the others zero).
  *
  * Every model-specific number (sizes, names, the value-reference layout, the defaults of the
- * parameters and the moment arms) is in the generated pd_config.h, written by
+ * parameters and the gain matrices) is in the generated pd_config.h, written by
  * handsim.controller_fmu from the model and its equilibrium.
  *
  * Timing (a sampled-data controller with a zero-order hold, the same in any master):
  * - In initialization mode and at fmi2ExitInitializationMode the outputs are computed from
- *   the inputs as they are then and the pulse at the start time.
+ *   the inputs as they are then and the pulse at the start time, with u_{k-1} = u* (the
+ *   hand starts with the equilibrium's excitations).
  * - fmi2DoStep(t, H) computes the outputs from the inputs as set before the call (the
  *   hand's state at t) and the pulse at t + H: the outputs are the commands for the next
- *   communication step.  Between doSteps the outputs do not change (no direct feedthrough).
+ *   communication step; u_{k-1} is the output before the call.  Between doSteps the outputs
+ *   do not change (no direct feedthrough).
  * - The pulse is on at t_out when pulse.start <= t_out < pulse.start + pulse.duration, each
  *   edge taken PD_TIME_EPS early so that a communication point that lands on an edge up to
  *   round-off (a time summed from steps) counts as on it.
@@ -95,20 +99,33 @@ static int pulse_on(const double *v, double t) {
     return t >= t0 - PD_TIME_EPS && t < t1 - PD_TIME_EPS;
 }
 
-/* the controller law and the pulse, from the inputs in v, for the output time t */
-static void compute_outputs(double *v, double t) {
+/* the controller law and the pulse, from the inputs in v and the previous output uprev, for
+ * the output time t (uprev may alias the outputs in v: it is copied first) */
+static void compute_outputs(double *v, const double *uprev, double t) {
     int i, j;
-    double tau[PD_NQ];
-    const double kp = v[PD_VR_KP], kd = v[PD_VR_KD];
-    for (j = 0; j < PD_NQ; j++)
-        tau[j] = kp * (v[PD_VR_TARGET + j] - v[PD_VR_Q + j]) - kd * v[PD_VR_QD + j];
+    double dq[PD_NQ], du[PD_NMUS], da[PD_NMUS], df[PD_NMUS];
+    for (j = 0; j < PD_NQ; j++) dq[j] = v[PD_VR_Q + j] - v[PD_VR_TARGET + j];
+    for (i = 0; i < PD_NMUS; i++) {
+        da[i] = v[PD_VR_ACTIVATION + i] - v[PD_VR_TARGET_ACTIVATION + i];
+        df[i] = v[PD_VR_FORCE + i] - v[PD_VR_TARGET_FORCE + i];
+        du[i] = uprev[i] - v[PD_VR_FEEDFORWARD + i];
+    }
     for (i = 0; i < PD_NMUS; i++) {
         double u = v[PD_VR_FEEDFORWARD + i];
-        for (j = 0; j < PD_NQ; j++) u += pd_moment_arms[i][j] * tau[j];
+        for (j = 0; j < PD_NQ; j++) u -= pd_gain_q[i][j] * dq[j];
+        for (j = 0; j < PD_NQ; j++) u -= pd_gain_qd[i][j] * v[PD_VR_QD + j];
+        for (j = 0; j < PD_NMUS; j++) u -= pd_gain_a[i][j] * da[j];
+        for (j = 0; j < PD_NMUS; j++) u -= pd_gain_force[i][j] * df[j];
+        for (j = 0; j < PD_NMUS; j++) u -= pd_gain_u[i][j] * du[j];
         v[PD_VR_EXCITATION + i] = u < 0.0 ? 0.0 : (u > 1.0 ? 1.0 : u);
     }
     for (j = 0; j < 3; j++)
-        v[PD_VR_FORCE + j] = pulse_on(v, t) ? v[PD_VR_PULSE_FORCE + j] : 0.0;
+        v[PD_VR_TIP_FORCE + j] = pulse_on(v, t) ? v[PD_VR_PULSE_FORCE + j] : 0.0;
+}
+
+/* the outputs at the start: the previous output taken as the feedforward u* */
+static void initial_outputs(double *v, double t) {
+    compute_outputs(v, v + PD_VR_FEEDFORWARD, t);
 }
 
 /* ---- FMI functions -------------------------------------------------------------- */
@@ -192,7 +209,7 @@ fmi2Status fmi2ExitInitializationMode(fmi2Component comp) {
     if (c->s.mode != ST_INIT) return refuse(c, "fmi2ExitInitializationMode: not in initialization mode");
     if (!(c->s.v[PD_VR_PULSE_DURATION] >= 0.0))
         return refuse(c, "fmi2ExitInitializationMode: pulse.duration = %g must be >= 0", c->s.v[PD_VR_PULSE_DURATION]);
-    compute_outputs(c->s.v, c->s.time);
+    initial_outputs(c->s.v, c->s.time);
     c->s.mode = ST_STEP;
     return fmi2OK;
 }
@@ -227,7 +244,7 @@ fmi2Status fmi2GetReal(fmi2Component comp, const fmi2ValueReference vr[], size_t
     if (c->s.mode == ST_INSTANTIATED) return refuse(c, "fmi2GetReal: not allowed before initialization mode");
     if (check_vrs(c, "fmi2GetReal", vr, nvr) != fmi2OK) return fmi2Error;
     if (nvr > 0 && !value) return refuse(c, "fmi2GetReal: value is NULL");
-    if (c->s.mode == ST_INIT) compute_outputs(c->s.v, c->s.time);   /* the initial unknowns, from the inputs now */
+    if (c->s.mode == ST_INIT) initial_outputs(c->s.v, c->s.time);   /* the initial unknowns, from the inputs now */
     for (k = 0; k < nvr; k++) value[k] = c->s.v[vr[k]];
     return fmi2OK;
 }
@@ -259,7 +276,7 @@ fmi2Status fmi2DoStep(fmi2Component comp, fmi2Real t, fmi2Real h, fmi2Boolean no
     if (!(h > 0.0) || !isfinite(h)) return refuse(c, "fmi2DoStep: communicationStepSize = %g must be > 0", h);
     if (fabs(t - c->s.time) > PD_TIME_EPS)
         return refuse(c, "fmi2DoStep: currentCommunicationPoint = %.17g, the FMU is at %.17g", t, c->s.time);
-    compute_outputs(c->s.v, t + h);
+    compute_outputs(c->s.v, c->s.v + PD_VR_EXCITATION, t + h);
     c->s.time = t + h;
     return fmi2OK;
 }
