@@ -217,7 +217,7 @@ def sweep_table(rows: list[dict]) -> str:
         cells = [f"{r['angle']:g}", f"{r['activation']:g}", f"{r['excitation']:g}",
                  "unstable" if s is None else f"{s[0]:g} to {s[1]:g}"]
         if r["cases"] is None:
-            cells += ["-"] * len(names) + ["not run", ""]
+            cells += ["-"] * len(names) + ["not run"]
         else:
             cells += [f"{r['cases'][n]:.3f}" for n in names] + [f"{r['worst_peak_rms_deg']:.3f}"]
         cells.append("chosen" if r is best else "")

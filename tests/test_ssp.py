@@ -319,8 +319,8 @@ def test_the_hold_is_robust(design_b, hand_fmu, tmp_path):
     (clipped to 0..1; the hand still starts at the equilibrium, so the controller must hold
     it against the wrong feedforward) and with every gain matrix scaled by 0.7 and by 1.5,
     the system still holds posture B within 2 deg RMS over the joints at every point.
-    fmpy master only (ecos gives the same trajectory, tested above): four 5 s runs, about
-    10 s on an idle machine."""
+    fmpy master only (ecos gives the same trajectory, tested above): four 5 s runs, 5 to 8 s
+    (up to 20 s on a loaded machine); the whole module takes about 25 s."""
     cases = [c for c in ssp_example.ROBUSTNESS_CASES if c[0] != "nominal"]
     assert len(cases) == 4
     rows = ssp_example.robustness(design_b, tmp_path, hand_fmu, cases)
@@ -329,6 +329,24 @@ def test_the_hold_is_robust(design_b, hand_fmu, tmp_path):
     assert all(r["holds"] for r in rows)
     table = ssp_example.robustness_table(rows)
     assert table.count("| yes |") == 4
+
+
+def test_sweep_table_and_the_choice():
+    """The weight sweep's choice: the smallest worst peak RMS to 0.01 deg, the wider stable
+    interval of gain scales among equals; every table row has the header's cells."""
+    names = [c[0] for c in ssp_example.ROBUSTNESS_CASES]
+
+    def row(angle, worst, scales):
+        return {"angle": angle, "activation": 0.3, "excitation": 1.0, "stable_scales": scales,
+                "cases": None if worst is None else {n: worst for n in names}, "worst_peak_rms_deg": worst}
+
+    rows = [row(0.003, None, (0.1, 1.9)), row(0.01, 0.8964, (0.1, 2.3)), row(0.02, 0.8968, (0.1, 2.7)),
+            row(0.03, 0.95, (0.1, 3.5)), row(0.04, None, None)]
+    assert ssp_example.chosen(rows) is rows[2]
+    lines = ssp_example.sweep_table(rows).splitlines()
+    assert len({line.count("|") for line in lines}) == 1
+    assert [line.endswith("| chosen |") for line in lines[2:]] == [False, False, True, False, False]
+    assert "unstable" in lines[-1] and "not run" in lines[-1]
 
 
 def test_ecos_ignores_the_parameter_set_unless_named(design_b, system_b):
