@@ -8,7 +8,7 @@ FMU37 := build/HandSim37.fmu
 FMU3 := build/HandSim-fmi3.fmu
 FMU37_3 := build/HandSim37-fmi3.fmu
 
-.PHONY: install model fmu fmu3 fmu-all demo test bench paper readme-figures clean
+.PHONY: install model fmu fmu3 fmu-all demo check test bench paper readme-figures clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -51,8 +51,13 @@ fmu-all: $(STAMP)
 demo: $(FMU) $(FMU37)
 	$(PY) -m handsim.viewer
 
+# the fast tier: every test not marked slow
+check: $(FMU)
+	$(PY) -m pytest -q -m "not slow" --durations=15 tests
+
+# the whole suite (what CI runs), with the 15 slowest tests named
 test: $(FMU)
-	$(PY) -m pytest -q tests
+	$(PY) -m pytest -q --durations=15 tests
 
 bench: $(FMU)
 	$(PY) -m handsim.bench

@@ -400,14 +400,35 @@ def _phase_posture(p: _Problem, maxiter: int):
                                       _block_starts(p.target[dofs] + p.start_shift[dofs], len(mus)))
         z[cols] = zb
         notes.append(f"{p.m.dof_names[dofs[0]]}: {note}")
+    how = "then KKT on the whole"
+    k = _refine_or_none(p, z, weight, wtarget)
+    if k is None:
+        # the assembled point is too far from the whole problem's optimum for Newton (the
+        # wrist moves far off its target, or a digit's balance changes with it): SLSQP on
+        # the whole from there first
+        how = "then SLSQP and KKT on the whole"
+        try:
+            r = minimize(lambda v: float(np.sum(weight * v * v - 2.0 * wtarget * v)), z,
+                         jac=lambda v: 2.0 * (weight * v - wtarget), bounds=p.bounds, method="SLSQP",
+                         constraints=[{"type": "eq", "fun": p.tau, "jac": p.tau_jac}],
+                         options={"maxiter": maxiter, "ftol": 1e-14})
+            k = _refine_or_none(p, p.clip(r.x), weight, wtarget)
+        except CoreError:
+            k = None
+    if k is None:
+        # no strict optimum found: the assembled point goes on (phase 2 and the residual
+        # decide the equilibrium's success) and the status says so
+        return _snap(z), f"by blocks ({'; '.join(notes)}); no KKT point of the whole found"
+    return _snap(k.z), f"by blocks ({'; '.join(notes)}), {how}"
+
+
+def _refine_or_none(p: _Problem, z, weight, wtarget):
+    """The KKT point from z if Newton converges to a strict local minimum, else None."""
     try:
         k = p.refine(z, weight, wtarget)
     except CoreError:
-        k = None
-    if k is None or not k.converged:
-        raise RuntimeError("the posture search's final KKT solve did not converge ("
-                           + ("refused by the core" if k is None else k.message) + ")")
-    return _snap(k.z), f"by blocks ({'; '.join(notes)}), then KKT on the whole"
+        return None
+    return k if k.converged and k.reduced_hessian_min_eig > 0 else None
 
 
 SNAP = 2.0 ** -27     # 7.5e-9 rad (or excitation): the grid the phase-1 point is put on
