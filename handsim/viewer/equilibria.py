@@ -154,6 +154,15 @@ def main(argv=None) -> int:
 
 # --- in the viewer ----------------------------------------------------------------------
 
+def _lower_priority(pid: int, by: int):
+    """Raise the niceness of process `pid` by `by` (the helper computes behind the viewer);
+    nothing where the system has no such call or the process is gone."""
+    try:
+        os.setpriority(os.PRIO_PROCESS, pid, os.getpriority(os.PRIO_PROCESS, pid) + by)
+    except (AttributeError, OSError):
+        pass
+
+
 class Presets:
     """The preset table, loaded in the background; status says how far it got."""
 
@@ -196,10 +205,15 @@ class Presets:
         fd, out = tempfile.mkstemp(prefix="handsim-presets-", suffix=".json")
         os.close(fd)
         try:
-            nice = (lambda: os.nice(10)) if hasattr(os, "nice") else None
+            # no preexec_fn: with one, Python forks the viewer instead of using vfork, and fork
+            # runs OpenBLAS's pre-fork handler, which can hang for good joining its worker threads
+            # (the stability thread's linear algebra starts them) while this thread holds the
+            # GIL: the whole viewer froze, its web server and Ctrl-C too. The helper is lowered
+            # in priority once it runs instead.
             self._proc = subprocess.Popen([sys.executable, "-m", "handsim.viewer.equilibria", "--model", self.model_arg,
                                            "--out", out], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-                                          text=True, preexec_fn=nice, cwd=str(Path(__file__).resolve().parent.parent))
+                                          text=True, cwd=str(Path(__file__).resolve().parent.parent))
+            _lower_priority(self._proc.pid, 10)
             last = ""
             for line in self._proc.stderr:
                 line = line.strip()
