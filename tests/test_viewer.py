@@ -38,6 +38,14 @@ CHROMIUM_ARGS = ["--no-sandbox", "--disable-gpu", "--use-gl=swiftshader", "--ena
 NUMBER = r"(-?\d+(?:\.\d+)?(?:e[+-]?\d+)?)"
 SWITCH_MODELS = ("hand24", "hand37")      # the models in the viewer's FMU directory
 STRUCTURE = "orl"                         # with the model under test: the variant in that directory
+# How long a test waits for a state it needs (a readout, a drawn frame, a process to start
+# or stop) before it fails. Every wait ends as soon as the state is there, so the limit
+# costs a fast machine nothing; it is this long for a loaded one, where the viewer, chromium
+# drawing WebGL in software and this process share two cores with whatever else runs: there
+# one screenshot of the canvas takes seconds, the page half a minute to load, and a 20 s
+# wait for the muscles to be drawn has run out.
+WAIT_LIMIT = 120.0
+POLL = 0.2                                # s between two looks at the state waited for
 
 pytestmark = pytest.mark.slow
 
@@ -111,10 +119,19 @@ def viewer(hand_spec, hand_fmu, fmu_dir, presets, record_dir):
     """(URL, log lines) of a running viewer; at the end it must stop cleanly on Ctrl-C."""
     port = free_port()
     env = dict(os.environ, PYTHONUNBUFFERED="1")
-    proc = subprocess.Popen([sys.executable, "-m", "handsim.viewer", "--port", str(port), "--fmu", str(hand_fmu),
-                             "--fmu-dir", str(fmu_dir), "--model", str(hand_spec[1]), "--verbose",
-                             "--record-dir", str(record_dir)], cwd=REPO, env=env,
-                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    # a shell that runs the tests as a background job has them ignore Ctrl-C, and the viewer
+    # would inherit that: it is started able to get the Ctrl-C it is stopped with
+    ignored = signal.getsignal(signal.SIGINT) == signal.SIG_IGN
+    if ignored:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        proc = subprocess.Popen([sys.executable, "-m", "handsim.viewer", "--port", str(port), "--fmu", str(hand_fmu),
+                                 "--fmu-dir", str(fmu_dir), "--model", str(hand_spec[1]), "--verbose",
+                                 "--record-dir", str(record_dir)], cwd=REPO, env=env,
+                                stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    finally:
+        if ignored:
+            signal.signal(signal.SIGINT, signal.SIG_IGN)
     lines: list[str] = []
     found = threading.Event()
 
@@ -125,17 +142,17 @@ def viewer(hand_spec, hand_fmu, fmu_dir, presets, record_dir):
                 found.set()
 
     threading.Thread(target=reader, daemon=True).start()
-    if not found.wait(90) or proc.poll() is not None:
+    if not found.wait(WAIT_LIMIT) or proc.poll() is not None:
         proc.kill()
-        pytest.fail("the viewer did not start:\n" + "\n".join(lines[-20:]))
+        pytest.fail(f"the viewer did not start within {WAIT_LIMIT:.0f} s:\n" + "\n".join(lines[-20:]))
     url = re.search(r"handsim viewer: (http://\S+)", "\n".join(lines)).group(1)
     yield url, lines
     proc.send_signal(signal.SIGINT)
     try:
-        rc = proc.wait(timeout=15)
+        rc = proc.wait(timeout=WAIT_LIMIT)
     except subprocess.TimeoutExpired:
         proc.kill()
-        pytest.fail("the viewer did not stop within 15 s of Ctrl-C")
+        pytest.fail(f"the viewer did not stop within {WAIT_LIMIT:.0f} s of Ctrl-C:\n" + "\n".join(lines[-20:]))
     assert rc == 0, "\n".join(lines[-20:])
 
 
@@ -153,24 +170,39 @@ def browser():
 
 @pytest.fixture(scope="module")
 def page(browser, viewer):
-    pg = browser.new_page(viewport={"width": 960, "height": 640})
-    pg.goto(viewer[0])
-    pg.wait_for_selector("canvas", state="attached", timeout=30_000)
-    wait_for(lambda: readout(pg, "MRE") is not None, 30, "the first stability readout")
+    pg = open_page(browser, viewer[0], 960, 640)
+    wait_for(lambda: readout(pg, "MRE") is not None, "the first stability readout",
+             lambda: shown(pg, "MRE", "Status", "Simulated time"))
     yield pg
     pg.close()
 
 
 # --- reading and driving the page ---------------------------------------------------------
 
-def wait_for(cond, timeout, what):
-    end = time.monotonic() + timeout
-    while time.monotonic() < end:
+def wait_for(cond, what: str, seen=None):
+    """cond()'s first true value, looked for every POLL s. After WAIT_LIMIT s the test
+    fails with what it waited for (`what`) and what it saw last: seen() (a string) if
+    given, else cond()'s last value."""
+    end = time.monotonic() + WAIT_LIMIT
+    while True:
         value = cond()
         if value:
             return value
-        time.sleep(0.2)
-    pytest.fail(f"timed out after {timeout} s waiting for {what() if callable(what) else what}")
+        if time.monotonic() >= end:
+            break
+        time.sleep(POLL)
+    last = seen() if seen is not None else repr(value)
+    pytest.fail(f"timed out after {WAIT_LIMIT:.0f} s waiting for {what}; last seen: {last}")
+
+
+def open_page(browser, url: str, width: int, height: int):
+    """A new tab on `url` with its canvas there; Playwright's own waits (clicks, fills,
+    screenshots) get WAIT_LIMIT too."""
+    pg = browser.new_page(viewport={"width": width, "height": height})
+    pg.set_default_timeout(1000 * WAIT_LIMIT)
+    pg.goto(url)
+    pg.wait_for_selector("canvas", state="attached")
+    return pg
 
 
 def page_text(pg) -> str:
@@ -180,6 +212,29 @@ def page_text(pg) -> str:
 def readout(pg, label: str, text: str | None = None):
     m = re.search(rf"^{re.escape(label)}: {NUMBER}", text or page_text(pg), re.M)
     return float(m.group(1)) if m else None
+
+
+def value(pg, label: str, text: str | None = None) -> float:
+    """readout() as a number to compare: NaN (never true in a comparison) while it is not shown."""
+    v = readout(pg, label, text)
+    return float("nan") if v is None else v
+
+
+def shown(pg, *starts: str) -> str:
+    """The page's lines that start with one of `starts`, for a wait's message."""
+    lines = [x for x in page_text(pg).splitlines() if x.startswith(starts)]
+    return "; ".join(lines) if lines else f"no line starting with {' or '.join(starts)}"
+
+
+def stability_time(pg, text: str | None = None) -> float:
+    """The simulated time of the state the stability readout is of (NaN while none)."""
+    m = re.search(rf"^State: .*, at t = {NUMBER} s", text or page_text(pg), re.M)
+    return float(m.group(1)) if m else float("nan")
+
+
+def logged(log: list[str], start: int, pattern: str):
+    """The first line of the viewer's log from line `start` on that matches `pattern`."""
+    return next((m for line in log[start:] if (m := re.search(pattern, line))), None)
 
 
 def _row(label: str) -> str:
@@ -243,14 +298,22 @@ def test_flexor_slider_flexes_the_finger_and_moves_the_eigenvalues(page, viewer,
     for label in ("Simulated time", "Real-time factor", "MRE", "Time constant", "Unstable eigenvalues"):
         assert re.search(rf"^{label}: ", text, re.M), f"no '{label}:' readout on the page"
     assert "only local" in text                               # the caveat of the linearization
-    assert readout(page, "Real-time factor", text) > 0.5
+    # the factor is over the last second: it dips while a loaded machine holds the simulation back
+    wait_for(lambda: value(page, "Real-time factor") > 0.5, "a real-time factor above 0.5",
+             lambda: shown(page, "Real-time factor", "doStep", "Status"))
+    text = page_text(page)
     before = {d: readout(page, d, text) for d in ("mcp3_flexion", "pm3_flexion", "md3_flexion")}
     mre_before = readout(page, "MRE", text)
     t_before = readout(page, "Simulated time", text)
 
     set_slider(page, "FDPM", 1.0)
-    wait_for(lambda: readout(page, "md3_flexion") - before["md3_flexion"] > 20.0, 20, "the middle finger to flex")
-    time.sleep(1.0)                                           # a readout after the slider moved
+    wait_for(lambda: value(page, "md3_flexion") - before["md3_flexion"] > 20.0,
+             f"the middle finger to flex by 20° from md3_flexion {before['md3_flexion']}°",
+             lambda: shown(page, "md3_flexion", "Simulated time", "Status"))
+    t_flexed = value(page, "Simulated time")
+    # the stability thread linearises at its own pace: a readout of a state after the flexion
+    wait_for(lambda: stability_time(page) >= t_flexed, f"a stability readout of the state at t >= {t_flexed} s",
+             lambda: shown(page, "State", "MRE", "Simulated time"))
     text = page_text(page)
     after = {d: readout(page, d, text) for d in before}
     assert slider_value(page, "FDPM") == pytest.approx(1.0)
@@ -260,15 +323,19 @@ def test_flexor_slider_flexes_the_finger_and_moves_the_eigenvalues(page, viewer,
     page.screenshot(path=str(tmp_path / "viewer.png"))
 
     # a second tab sees the same simulation; closing it does not stop it
-    other = browser.new_page(viewport={"width": 640, "height": 480})
-    other.goto(viewer[0])
-    other.wait_for_selector("canvas", state="attached", timeout=30_000)
-    wait_for(lambda: readout(other, "md3_flexion") is not None, 20, "the readouts in a second tab")
+    other = open_page(browser, viewer[0], 640, 480)
+    wait_for(lambda: readout(other, "md3_flexion") is not None, "the readouts in a second tab",
+             lambda: shown(other, "md3_flexion", "Status"))
     assert slider_value(other, "FDPM") == pytest.approx(1.0)
-    assert abs(readout(other, "md3_flexion") - readout(page, "md3_flexion")) < 5.0
+    # each tab shows the readouts as it gets them: the same simulation, once both have caught up
+    wait_for(lambda: abs(value(other, "md3_flexion") - value(page, "md3_flexion")) < 5.0,
+             "the two tabs to show md3_flexion within 5°",
+             lambda: f"first tab {shown(page, 'md3_flexion')}, second tab {shown(other, 'md3_flexion')}")
     other.close()
-    t_closed = readout(page, "Simulated time")
-    wait_for(lambda: readout(page, "Simulated time") > t_closed + 0.5, 10, "the simulation to go on")
+    t_closed = value(page, "Simulated time")
+    wait_for(lambda: value(page, "Simulated time") > t_closed + 0.5,
+             f"the simulation to go on past t = {t_closed + 0.5:.2f} s after the second tab closed",
+             lambda: shown(page, "Simulated time", "Status"))
 
     set_slider(page, "FDPM", 0.0)
     log = "\n".join(viewer[1])
@@ -293,34 +360,50 @@ def _checkbox(pg, label: str):
     return pg.locator(f"xpath={_row(label)}//input[@type='checkbox']")
 
 
-def test_muscles_are_drawn_and_turn_red_as_they_activate(page, viewer_model):
+def test_muscles_are_drawn_and_turn_red_as_they_activate(page, viewer, viewer_model):
     """The muscles are in the 3D view (blue at rest), hiding them takes them away, and
     excitation sliders moved while the simulation runs turn those muscles red; the picked
     muscle's values are shown."""
     click_in_group(page, "Run", "Play")
-    wait_for(lambda: "Picked muscle: none" in page_text(page), 10, "the muscle panel")
-    # the browser draws what the server sends at its own pace (slower on a loaded machine):
-    # poll the picture instead of sleeping a fixed time
-    _checkbox(page, "Show muscles").click()                         # hidden: the scene without them
-    time.sleep(1.0)
+    wait_for(lambda: "Picked muscle: none" in page_text(page), "the muscle panel",
+             lambda: shown(page, "Picked muscle", "Status"))
+    # the browser draws what the server sends at its own pace (much slower on a loaded
+    # machine): the picture without muscles is taken once the page shows a readout the
+    # viewer sent after it had hidden them (one connection: the page gets them in order)
+    log, start = viewer[1], len(viewer[1])
+    _checkbox(page, "Show muscles").uncheck()                       # hidden: the scene without them
+    hidden = wait_for(lambda: logged(log, start, rf"^t = +{NUMBER} s .* muscles off"),
+                      "the viewer to log its muscles hidden", lambda: log[-1] if log else "no log line")
+    t_hidden = float(hidden.group(1))
+    wait_for(lambda: value(page, "Simulated time") > t_hidden + 0.015,
+             f"the page to show a simulated time after t = {t_hidden} s (the muscles hidden by then)",
+             lambda: shown(page, "Simulated time", "Status"))
     blue_off, _ = canvas_colors(page)
-    _checkbox(page, "Show muscles").click()
+    start = len(log)
+    _checkbox(page, "Show muscles").check()
+    wait_for(lambda: logged(log, start, r" muscles on,"), "the viewer to log its muscles shown again",
+             lambda: log[-1] if log else "no log line")
     blue_on, red_on = wait_for(lambda: (lambda c: c if c[0] > blue_off + 2000 else None)(canvas_colors(page)),
-                               20, f"blue muscles in the 3D view (without them: {blue_off} blue pixels)")
+                               f"blue muscles in the 3D view (more than {blue_off + 2000} blue pixels; without "
+                               f"them {blue_off})", lambda: f"(blue, red) pixels {canvas_colors(page)}; the "
+                                                        f"viewer's log: {log[-1]}")
     flexors = [m for m in ("FDPM", "FDSM", "FDPI", "FDSI", "FCR", "FCU") if m in viewer_model.muscle_names]
     for m in flexors:
         set_slider(page, m, 1.0)
-    wait_for(lambda: all(slider_value(page, m) == pytest.approx(1.0) for m in flexors), 10, "the flexor sliders at 1")
+    wait_for(lambda: all(slider_value(page, m) == pytest.approx(1.0) for m in flexors),
+             f"the sliders of {', '.join(flexors)} at 1",
+             lambda: ", ".join(f"{m} {slider_value(page, m)}" for m in flexors))
     choose(page, "Muscle", "FDPM")
-    wait_for(lambda: (readout(page, "Activation") or 0) > 0.9, 40,
-             lambda: "FDPM to activate (" + "; ".join(line for line in page_text(page).splitlines() if line.startswith(
-                 ("Activation", "Excitation", "Simulated time", "Picked", "Stream", "Status"))) + ")")
-    time.sleep(0.5)
-    blue_ex, red_ex = canvas_colors(page)
+    wait_for(lambda: value(page, "Activation") > 0.9, "FDPM's activation above 0.9",
+             lambda: shown(page, "Activation", "Excitation", "Simulated time", "Picked", "Status"))
     text = page_text(page)
     assert "Picked muscle: FDPM" in text and readout(page, "Excitation", text) == pytest.approx(1.0)
     assert readout(page, "Force", text) > 1.0
-    assert red_ex > red_on + 500, (red_on, red_ex)                    # active muscles are red
+    # active muscles are red: once the page has drawn them so
+    blue_ex, red_ex = wait_for(lambda: (lambda c: c if c[1] > red_on + 500 else None)(canvas_colors(page)),
+                               f"the active muscles red in the 3D view (more than {red_on + 500} red pixels; at "
+                               f"rest {red_on})", lambda: "(blue, red) pixels %s" % (canvas_colors(page),))
+    assert red_ex > red_on + 500, (red_on, red_ex)
     for m in flexors:
         set_slider(page, m, 0.0)
     choose(page, "Muscle", "none")
@@ -331,18 +414,27 @@ def test_plots_receive_and_scroll_the_data(page):
     drawing new data as the simulation runs."""
     click_in_group(page, "Run", "Play")
     charts = page.locator(".uplot")
-    wait_for(lambda: charts.count() >= 3, 20, "the three charts")
+    wait_for(lambda: charts.count() >= 3, "the three charts", lambda: f"{charts.count()} charts")
     def legends():
         return " ".join(page.locator(".uplot .u-legend").all_inner_texts())
 
     assert "u ECRL" in legends() and "md3_flexion" in legends() and "MRE" in legends(), legends()
     choose(page, "Muscle group", "finger flexors")              # another group: its own series
-    wait_for(lambda: "u FDPM" in legends() and "a FDPM" in legends(), 10, "the finger flexors' series")
+    wait_for(lambda: "u FDPM" in legends() and "a FDPM" in legends(), "the finger flexors' series", legends)
     assert "u ECRL" not in legends()
+    t_first = value(page, "Simulated time")
     first = [charts.nth(i).locator("canvas").first.screenshot() for i in range(3)]
-    time.sleep(1.5)
-    again = [charts.nth(i).locator("canvas").first.screenshot() for i in range(3)]
-    assert all(a != b for a, b in zip(first, again)), "a chart did not change as time went on"
+    unchanged = set(range(3))
+
+    def all_changed():              # every chart drawn anew since `first` (each looked at until it is)
+        for i in sorted(unchanged):
+            if charts.nth(i).locator("canvas").first.screenshot() != first[i]:
+                unchanged.discard(i)
+        return not unchanged
+
+    wait_for(all_changed, "every chart to change as time goes on",
+             lambda: f"charts {sorted(unchanged)} (of 0-2) unchanged since t = {t_first} s; now "
+                     f"{shown(page, 'Simulated time', 'Status')}")
 
 
 def test_recording_exports_a_mot_that_reloads_and_replays(page, viewer_model, record_dir):
@@ -351,9 +443,12 @@ def test_recording_exports_a_mot_that_reloads_and_replays(page, viewer_model, re
     click_in_group(page, "Run", "Play")
     click_in_group(page, "Record", "Start")
     set_slider(page, "EDCM", 1.0)                   # the middle finger extends while recorded
-    time.sleep(2.0)
+    # 2 s of simulated time recorded (slower than real time on a loaded machine)
+    wait_for(lambda: (m := re.search(rf"^Recording: \d+ steps \({NUMBER} s\) \.\.\.", page_text(page), re.M))
+             and float(m.group(1)) >= 2.0, "a recording of 2 s going on", lambda: shown(page, "Recording", "Status"))
     click_in_group(page, "Record", "Export")
-    mot = Path(wait_for(lambda: re.search(r"Exported: (\S+\.mot)", page_text(page)), 10, "the export").group(1))
+    mot = Path(wait_for(lambda: re.search(r"Exported: (\S+\.mot)", page_text(page)), "the export",
+                        lambda: shown(page, "Recording", "Exported", "Export failed")).group(1))
     set_slider(page, "EDCM", 0.0)
     assert mot.parent == record_dir and mot.with_suffix(".csv").is_file()
     m = motion_files.read_motion(mot)
@@ -363,7 +458,8 @@ def test_recording_exports_a_mot_that_reloads_and_replays(page, viewer_model, re
     np.testing.assert_allclose(np.degrees(table.column("md3_flexion")), m.column("md3_flexion"), atol=1e-6)
 
     click_in_group(page, "Replay", "Load")
-    wait_for(lambda: f"Replaying {mot.name}" in page_text(page), 10, "the replay")
+    wait_for(lambda: f"Replaying {mot.name}" in page_text(page), f"the replay of {mot.name}",
+             lambda: shown(page, "Replaying", "Cannot replay", "Recording", "Status"))
     assert "Status: paused" in page_text(page)
     shown = ("mcp3_flexion", "pm3_flexion", "md3_flexion")        # the middle finger's readouts
     dof = max(shown, key=lambda d: abs(m.column(d)[-1] - m.column(d)[0]))
@@ -372,7 +468,8 @@ def test_recording_exports_a_mot_that_reloads_and_replays(page, viewer_model, re
         t = round(float(t), 2)
         set_slider(page, "Replay time (s)", t)
         want = np.interp(t, m.time, m.column(dof))
-        wait_for(lambda: abs(readout(page, dof) - want) < 0.06, 10, f"the replayed posture at {t:.2f} s")
+        wait_for(lambda: abs(value(page, dof) - want) < 0.06, f"the replayed posture at {t:.2f} s ({dof} {want:.2f}°)",
+                 lambda: shown(page, dof, "Replay at"))
     click_in_group(page, "Replay", "Back to live")
     click_in_group(page, "Run", "Play")
 
@@ -381,16 +478,26 @@ def test_posture_preset_sets_the_equilibrium_excitations(page, presets, viewer_m
     from handsim.linearize import linearize, stability
 
     expected = presets
-    wait_for(lambda: "Presets: ready" in page_text(page), 60, "the posture presets")
+    wait_for(lambda: "Presets: ready" in page_text(page), "the posture presets", lambda: shown(page, "Presets"))
     posture, effort = sorted(expected)[0]
+    before = shown(page, "State")                             # the stability readout's state, before
     click_in_group(page, "Max effort" if effort == "max" else "Min effort", posture)
     x, u = expected[(posture, effort)]["x"], expected[(posture, effort)]["u"]
 
     def matches():
         return all(abs(slider_value(page, n) - u[i]) < 1.5e-3 for i, n in enumerate(viewer_model.muscle_names))
 
-    wait_for(matches, 10, f"the sliders to take the excitations of posture {posture}, {effort} effort")
-    time.sleep(1.0)                                           # a stability readout at that state
+    wait_for(matches, f"the sliders to take the excitations of posture {posture}, {effort} effort",
+             lambda: "sliders " + ", ".join(f"{n} {slider_value(page, n):.4f} (want {u[i]:.4f})"
+                                           for i, n in enumerate(viewer_model.muscle_names)))
+
+    def at_equilibrium():           # paused there (time 0), with a stability readout of that state
+        text = page_text(page)
+        return ("at the equilibrium state" in text and readout(page, "Simulated time", text) == 0.0
+                and stability_time(page, text) == 0.0 and shown(page, "State") != before)
+
+    wait_for(at_equilibrium, f"a stability readout of the equilibrium of posture {posture}, {effort} effort",
+             lambda: shown(page, "Status", "Simulated time", "State", "MRE"))
     text = page_text(page)
     assert f"posture {posture}, {effort} effort: at the equilibrium state" in text
     assert "Status: paused" in text
@@ -414,18 +521,23 @@ def test_model_switch_rebuilds_the_sliders_and_steps_the_other_fmu(page, viewer,
     def shows(pg, name):
         return sorted(excitation_sliders(pg)) == sorted(muscles[name]) and dropdown_value(pg, "Model") == name
 
+    def showing(pg):
+        sliders = excitation_sliders(pg)
+        return (f"Model {dropdown_value(pg, 'Model')!r}, {len(sliders)} excitation sliders "
+                f"({', '.join(sliders[:3])}, ...); {shown(pg, 'Status')}")
+
     click_in_group(page, "Run", "Pause")          # a still hand renders fast in a second tab
-    second = browser.new_page(viewport={"width": 640, "height": 480})
+    second = open_page(browser, viewer[0], 640, 480)
     try:
-        second.goto(viewer[0])
-        second.wait_for_selector("canvas", state="attached", timeout=30_000)
-        wait_for(lambda: shows(second, viewer_model.name), 20, f"the {viewer_model.name} sliders in a second tab")
+        wait_for(lambda: shows(second, viewer_model.name), f"the {viewer_model.name} sliders in a second tab",
+                 lambda: showing(second))
         choose(page, "Model", other)
-        wait_for(lambda: shows(page, other), 20, f"the {other} sliders")
-        wait_for(lambda: shows(second, other), 10, f"the second tab to show {other}")
+        wait_for(lambda: shows(page, other), f"the {other} sliders", lambda: showing(page))
+        wait_for(lambda: shows(second, other), f"the second tab to show {other}", lambda: showing(second))
     finally:
         second.close()
-    wait_for(lambda: "Status: paused" in page_text(page), 5, "the new model to start paused")
+    wait_for(lambda: "Status: paused" in page_text(page), "the new model to start paused",
+             lambda: shown(page, "Status"))
     text = page_text(page)
     assert f"{other} at rest at its start posture; press Play" in text
     assert readout(page, "Simulated time", text) == 0.0
@@ -441,14 +553,16 @@ def test_model_switch_rebuilds_the_sliders_and_steps_the_other_fmu(page, viewer,
         click_in_group(page, "Run", "Play")
         # towards its range end (90 deg); the passive start already has the MCP flexed
         target = min(before + 30.0, 0.5 * (before + 90.0))
-        wait_for(lambda: readout(page, "mcp3_flexion") > target, 15, "RI3 to flex the MCP joint")
+        wait_for(lambda: value(page, "mcp3_flexion") > target, f"RI3 to flex the MCP joint past {target:.1f}°",
+                 lambda: shown(page, "mcp3_flexion", "Simulated time", "Status"))
         assert slider_value(page, "RI3") == pytest.approx(1.0)
         assert readout(page, "Simulated time") > 0.0
 
     choose(page, "Model", viewer_model.name)
-    wait_for(lambda: shows(page, viewer_model.name), 20, f"the {viewer_model.name} sliders again")
+    wait_for(lambda: shows(page, viewer_model.name), f"the {viewer_model.name} sliders again", lambda: showing(page))
     assert ("RI2" in excitation_sliders(page)) == (viewer_model.name == "hand37")
-    wait_for(lambda: "Presets: ready" in page_text(page), 30, "the first model's presets, kept")
+    wait_for(lambda: "Presets: ready" in page_text(page), "the first model's presets, kept",
+             lambda: shown(page, "Presets"))
 
     # the other model's FMU goes stale (another model's FMU in its place): refused, with the command
     target = fmu_dir / fmu_package.default_output(read_model_file(other)[0]).name
@@ -457,18 +571,22 @@ def test_model_switch_rebuilds_the_sliders_and_steps_the_other_fmu(page, viewer,
     try:
         stale = next(f for f in fmu_dir.glob("HandSim*.fmu") if f != target)
         shutil.copy(stale, target)
-        wait_for(lambda: f"{other} is unavailable" in page_text(page), 10, f"{other} to be listed as unavailable")
+        wait_for(lambda: f"{other} is unavailable" in page_text(page), f"{other} to be listed as unavailable",
+                 lambda: shown(page, f"{other} is", "Variants without"))
         choose(page, "Model", other)
         pattern = (rf"Cannot switch to {other}: \S*{target.name} does not match {other} \(it was built from "
                    rf"{viewer_model.name}\): run `?python build_fmu\.py --model {other} --output \S*{target.name}")
-        wait_for(lambda: re.search(pattern, page_text(page)), 10, "the refusal on the status line")
+        wait_for(lambda: re.search(pattern, page_text(page)), "the refusal on the status line",
+                 lambda: shown(page, "Status"))
         assert dropdown_value(page, "Model") == viewer_model.name
         assert sorted(excitation_sliders(page)) == sorted(muscles[viewer_model.name])
     finally:
         keep.replace(target)
-    wait_for(lambda: f"{other} is unavailable" not in page_text(page), 10, f"{other} to be available again")
+    wait_for(lambda: f"{other} is unavailable" not in page_text(page), f"{other} to be available again",
+             lambda: shown(page, f"{other} is"))
     click_in_group(page, "Run", "Play")
-    wait_for(lambda: "Status: running" in page_text(page), 5, "the simulation to run again")
+    wait_for(lambda: "Status: running" in page_text(page), "the simulation to run again",
+             lambda: shown(page, "Status"))
 
 
 def test_model_variants_are_listed_and_a_variant_runs_with_the_stretch_reflex(page, viewer_model):
@@ -488,14 +606,16 @@ def test_model_variants_are_listed_and_a_variant_runs_with_the_stretch_reflex(pa
         text = page_text(page)
         return all(re.search(rf"^{re.escape(v)} \(", text, re.M) for v in listed) and about in text
 
-    wait_for(shows_list, 10, "every variant with its description under Model variants")
+    wait_for(shows_list, "every variant with its description under Model variants",
+             lambda: "listed: " + "; ".join(v for v in listed
+                                            if re.search(rf"^{re.escape(v)} \(", page_text(page), re.M)))
     assert re.search(rf"^{re.escape(variant)} \(available\): \[{STRUCTURE}\] {re.escape(about)}",
                      page_text(page), re.M)
     page.get_by_text("Model variants", exact=True).click()
 
     choose(page, "Model", variant)
-    wait_for(lambda: dropdown_value(page, "Model") == variant and f"{variant} at rest" in page_text(page), 30,
-             f"the switch to {variant}")
+    wait_for(lambda: dropdown_value(page, "Model") == variant and f"{variant} at rest" in page_text(page),
+             f"the switch to {variant}", lambda: f"Model {dropdown_value(page, 'Model')!r}; {shown(page, 'Status')}")
     text = page_text(page)
     spec, _ = read_model_file(variant)
     assert f"{variant}: {viewer_model.nq} DoF, {viewer_model.nmus} muscles, stepped by {fmu_name(spec)}" in text
@@ -504,32 +624,38 @@ def test_model_variants_are_listed_and_a_variant_runs_with_the_stretch_reflex(pa
     before = readout(page, "pm3_flexion", text)
     set_slider(page, "FDPM", 1.0)
     click_in_group(page, "Run", "Play")
-    wait_for(lambda: readout(page, "pm3_flexion") > before + 5.0, 30, f"FDPM to flex the PIP in {variant}")
+    wait_for(lambda: value(page, "pm3_flexion") > before + 5.0, f"FDPM to flex the PIP in {variant} past "
+             f"{before + 5.0:.1f}°", lambda: shown(page, "pm3_flexion", "Simulated time", "Status"))
 
     _checkbox(page, "Reflex on").click()
     on = "Reflex: on, gain_length 1, gain_velocity 0.1"
-    wait_for(lambda: on in page_text(page), 10, "the reflex to switch on")
+    wait_for(lambda: on in page_text(page), f"the reflex to switch on ({on!r})", lambda: shown(page, "Reflex"))
     text = page_text(page)
     assert "Reflex active: yes" in text
     assert slider_value(page, "gain_length") == pytest.approx(1.0)         # the preset, shown
     assert slider_value(page, "gain_velocity (s)") == pytest.approx(0.1)
     t_on = readout(page, "Simulated time", text)
     set_slider(page, "FDPM", 0.0)                   # the finger extends: the flexors stretch, the reflex acts
-    wait_for(lambda: (readout(page, "Reflex excitation change") or 0.0) > 1e-3, 30, "the reflex to act")
+    wait_for(lambda: value(page, "Reflex excitation change") > 1e-3,
+             "the reflex to act (a reflex excitation change above 0.001)",
+             lambda: shown(page, "Reflex", "Simulated time", "Status"))
     assert readout(page, "Simulated time") > t_on
 
     _checkbox(page, "Reflex on").click()
     off = "Reflex: off, the plain model"
-    wait_for(lambda: off in page_text(page), 10, "the reflex to switch off")
-    t_off = readout(page, "Simulated time")
-    wait_for(lambda: readout(page, "Simulated time") > t_off + 0.2, 20, "the plain model to step on")
+    wait_for(lambda: off in page_text(page), "the reflex to switch off", lambda: shown(page, "Reflex"))
+    t_off = value(page, "Simulated time")
+    wait_for(lambda: value(page, "Simulated time") > t_off + 0.2,
+             f"the plain model to step on past t = {t_off + 0.2:.2f} s",
+             lambda: shown(page, "Simulated time", "Status"))
     click_in_group(page, "Run", "Reset")
-    wait_for(lambda: readout(page, "Simulated time") < t_off, 10, "the reset")
+    wait_for(lambda: value(page, "Simulated time") < t_off, f"the reset (a simulated time below {t_off} s)",
+             lambda: shown(page, "Simulated time", "Status"))
     assert "Reflex: off, the plain model" in page_text(page)
 
     choose(page, "Model", viewer_model.name)           # back, done (not only chosen) before the test ends
-    wait_for(lambda: f"{viewer_model.name} at rest at its start posture" in page_text(page), 30,
-             f"the switch back to {viewer_model.name}")
+    wait_for(lambda: f"{viewer_model.name} at rest at its start posture" in page_text(page),
+             f"the switch back to {viewer_model.name}", lambda: shown(page, "Status"))
     assert sorted(excitation_sliders(page)) == sorted(viewer_model.muscle_names)
 
 
@@ -584,46 +710,66 @@ def test_live_mode_follows_an_lsl_excitation_stream(browser, hand_spec, hand_fmu
     runner = threading.Thread(target=app.run, daemon=True)
     runner.start()
     source = ExcitationSource(stream, labels, values)
-    pg = browser.new_page(viewport={"width": 960, "height": 640})
+    pg = None
     try:
-        wait_for(lambda: np.array_equal(app.sim.snapshot().u, expected), 40, "the simulation to take the stream's "
-                                                                             "excitations")
-        pg.goto(app.url)
-        pg.wait_for_selector("canvas", state="attached", timeout=30_000)
+        wait_for(lambda: np.array_equal(app.sim.snapshot().u, expected), "the simulation to take the stream's "
+                 "excitations", lambda: f"u = {app.sim.snapshot().u.round(3)} (want {expected.round(3)}); "
+                                        f"{app.live.readout()[0]}")
+        pg = open_page(browser, app.url, 960, 640)
 
         def sliders_show_stream():
             return all(abs(slider_value(pg, n) - expected[i]) < 1.5e-3 for i, n in enumerate(names))
 
-        wait_for(sliders_show_stream, 40, "the sliders to show the streamed excitations")
+        def sliders_seen():
+            return ", ".join(f"{n} {slider_value(pg, n):.4f} (stream {expected[i]:.4f})" for i, n in enumerate(names))
+
+        wait_for(sliders_show_stream, "the sliders to show the streamed excitations", sliders_seen)
         thumb = pg.locator(f"xpath={_row(names[0])}//*[@role='slider']")
         assert thumb.get_attribute("aria-disabled") == "true", "a live slider can be moved"
+        edits = []                      # what the slider's handler handed to the simulation
+        set_excitation = app.sim.set_excitation
+        app.sim.set_excitation = lambda i, v: (set_excitation(i, v), edits.append((i, v)))
         set_slider(pg, names[0], 0.95)             # its number box: the stream's value stays
-        time.sleep(0.6)
+        # the page sends 0.95, or (when the viewer's refresh reached the box first) the stream's value
+        wait_for(lambda: any(i == 0 for i, _ in edits),
+                 f"the viewer to hand the edit of {names[0]}'s number box to the simulation",
+                 lambda: f"edits {edits}")
+        seq = app.sim.snapshot().seq
+        wait_for(lambda: app.sim.snapshot().seq > seq + 1, "two simulation steps after the edit",
+                 lambda: f"snapshot {app.sim.snapshot().seq} (edit at {seq}); {shown(pg, 'Status')}")
         assert np.array_equal(app.sim.snapshot().u, expected)
-        wait_for(sliders_show_stream, 5, "the slider to show the stream's value again")
+        wait_for(sliders_show_stream, "the slider to show the stream's value again", sliders_seen)
         assert "Model" not in [lab for lab in page_labels(pg)], "live mode offers a model switch"
-        lat = wait_for(lambda: readout(pg, "Live latency"), 10, "the live latency readout")
+        lat = wait_for(lambda: readout(pg, "Live latency"), "the live latency readout",
+                       lambda: shown(pg, "Live"))
         assert 0 < lat < 200, lat                  # ms: loopback LSL at 100 Hz
         assert "Live input (excitation): live" in page_text(pg)
         t_live = app.sim.snapshot().t
 
         source.stop()
-        wait_for(lambda: "stream lost" in page_text(pg), 10, "the page to say the stream is lost")
+        wait_for(lambda: "stream lost" in page_text(pg), "the page to say the stream is lost",
+                 lambda: shown(pg, "Live"))
         assert "Live latency: n/a" in page_text(pg)
-        wait_for(lambda: not app.sim.snapshot().u.any(), 5, "the excitations to be released")
+        wait_for(lambda: not app.sim.snapshot().u.any(), "the excitations to be released",
+                 lambda: f"u = {app.sim.snapshot().u.round(3)}")
         t_lost = app.sim.snapshot().t
         assert t_lost > t_live and runner.is_alive()
-        wait_for(lambda: app.sim.snapshot().t > t_lost + 0.3, 10, "the simulation to go on without a stream")
+        wait_for(lambda: app.sim.snapshot().t > t_lost + 0.3, "the simulation to go on without a stream",
+                 lambda: f"t = {app.sim.snapshot().t:.3f} s (lost at {t_lost:.3f} s); {shown(pg, 'Status')}")
 
         source = ExcitationSource(stream, labels, values[::-1])      # a new source of that name
-        wait_for(lambda: np.array_equal(app.sim.snapshot().u, expected[::-1]), 20, "the new stream to be followed")
-        wait_for(lambda: "Live input (excitation): live" in page_text(pg), 10, "the page to show it live")
+        wait_for(lambda: np.array_equal(app.sim.snapshot().u, expected[::-1]), "the new stream to be followed",
+                 lambda: f"u = {app.sim.snapshot().u.round(3)} (want {expected[::-1].round(3)}); "
+                         f"{app.live.readout()[0]}")
+        wait_for(lambda: "Live input (excitation): live" in page_text(pg), "the page to show it live",
+                 lambda: shown(pg, "Live"))
     finally:
-        pg.close()
+        if pg is not None:
+            pg.close()
         source.stop()
         app.stop()
-        runner.join(15)
-    assert not runner.is_alive(), "the viewer did not stop"
+        runner.join(WAIT_LIMIT)
+    assert not runner.is_alive(), f"the viewer did not stop within {WAIT_LIMIT:.0f} s"
 
 
 def test_live_emg_follows_the_synthetic_source(viewer_model):
@@ -637,9 +783,10 @@ def test_live_emg_follows_the_synthetic_source(viewer_model):
     live = Live(EmgFollower(name, viewer_model.muscle_names, REPO / "handsim/data/synthetic_emg_map.toml"), "EMG")
     live.start()
     try:
-        wait_for(lambda: "live:" in live.readout()[0], 20, "the EMG stream to be followed")
-        wait_for(lambda: live.excitations().max() > 0 and readout(None, "Live latency", live.readout()[1]), 10,
-                 "excitations and a latency")
+        wait_for(lambda: "live:" in live.readout()[0], "the EMG stream to be followed", lambda: live.readout()[0])
+        wait_for(lambda: live.excitations().max() > 0 and readout(None, "Live latency", live.readout()[1]),
+                 "excitations and a latency", lambda: f"largest excitation {live.excitations().max():.3f}; "
+                                                      f"{live.readout()[1]}")
         assert 0 < readout(None, "Live latency", live.readout()[1]) < 500
     finally:
         live.stop()
@@ -661,7 +808,7 @@ def test_live_options_are_checked_before_start(hand_fmu, hand_spec, tmp_path):
                          (["--live-emg", "x", "--live-map", str(tmp_path / "none.toml")], "--live-map: no file"),
                          (["--live-excitation", "x", "--live-timeout", "0"], "--live-timeout must be > 0")):
         p = subprocess.run([sys.executable, "-m", "handsim.viewer", *base, *extra], cwd=REPO, capture_output=True,
-                           text=True, timeout=60)
+                           text=True, timeout=WAIT_LIMIT)
         assert p.returncode == 2 and words in p.stderr, (extra, p.stderr)
 
 
@@ -727,7 +874,7 @@ def test_start_errors_are_one_line_with_exit_code_2(tmp_path, hand_spec, hand_fm
         procs = {k: subprocess.Popen([sys.executable, "-m", "viewer", "--model", str(hand_spec[1]), *a], cwd=REPO,
                                      stdout=subprocess.PIPE,
                                      stderr=subprocess.PIPE, text=True) for k, (a, _) in cases.items()}
-        results = {k: p.communicate(timeout=60) + (p.returncode,) for k, p in procs.items()}
+        results = {k: p.communicate(timeout=WAIT_LIMIT) + (p.returncode,) for k, p in procs.items()}
     finally:
         busy.close()
     for k, (out, err, rc) in results.items():
@@ -778,15 +925,17 @@ def test_simulation_pauses_on_an_fmu_error_and_resumes_after_reset():
     sim.set_speed(None)
     sim.start()
     try:
-        wait_for(lambda: sim.snapshot().error, 5, "the step error")
+        wait_for(lambda: sim.snapshot().error, "the step error", lambda: f"t = {sim.snapshot().t:.3f} s, no error")
         snap = sim.snapshot()
         assert not snap.playing and snap.t == pytest.approx(0.05)
         assert "diverged at t = 0.05 s" in snap.error and "smaller steps" in snap.error
         sim.reset()
-        wait_for(lambda: sim.snapshot().t < 0.05 and sim.snapshot().error is None, 5, "the reset")
+        wait_for(lambda: sim.snapshot().t < 0.05 and sim.snapshot().error is None, "the reset",
+                 lambda: f"t = {sim.snapshot().t:.3f} s, error {sim.snapshot().error!r}")
         sim.fmu.fail_at = float("inf")
         sim.play(True)
-        wait_for(lambda: sim.snapshot().t > 0.2, 5, "the simulation to go on")
+        wait_for(lambda: sim.snapshot().t > 0.2, "the simulation to go on past t = 0.2 s",
+                 lambda: f"t = {sim.snapshot().t:.3f} s, playing {sim.snapshot().playing}")
     finally:
         sim.stop()
     assert sim.fmu.closed
@@ -798,13 +947,23 @@ def test_simulation_holds_the_chosen_pace():
     sim = Simulation(StubFmu())
     sim.set_speed(0.25)
     sim.start()
+
+    def clock():                    # (wall time, simulated time) read together
+        return time.perf_counter(), sim.snapshot().t
+
     try:
-        time.sleep(1.0)
-        t = sim.snapshot().t
+        wait_for(lambda: sim.snapshot().t > 0.0, "the first step", lambda: f"t = {sim.snapshot().t} s")
+        wall0, t0 = clock()
+        # a quarter of a second simulated: 1 s of wall time at the pace asked for; the pace is
+        # simulated over wall time between two readings, however long the wait for the second
+        wall1, t1 = wait_for(lambda: (lambda c: c if c[1] >= t0 + 0.25 else None)(clock()),
+                             f"0.25 s simulated after t = {t0:.2f} s",
+                             lambda: f"t = {sim.snapshot().t:.3f} s after {time.perf_counter() - wall0:.1f} s")
         rtf = sim.snapshot().rtf
     finally:
         sim.stop()
-    assert 0.18 <= t <= 0.3, t
+    pace = (t1 - t0) / (wall1 - wall0)
+    assert 0.18 <= pace <= 0.3, (pace, t1 - t0, wall1 - wall0)
     assert rtf == pytest.approx(0.25, abs=0.05)
 
 
@@ -917,13 +1076,14 @@ def test_the_reflex_switches_on_and_off_in_the_running_fmu(hand_spec, hand_fmu):
     sim.set_excitations(u)
     sim.start()
     try:
-        wait_for(lambda: sim.snapshot().t > 0.2, 20, "the FMU to step")
+        wait_for(lambda: sim.snapshot().t > 0.2, "the FMU to step past t = 0.2 s",
+                 lambda: f"t = {sim.snapshot().t:.3f} s, error {sim.snapshot().error!r}")
         sim.play(False)
-        wait_for(lambda: not sim.snapshot().playing, 5, "the pause")
+        wait_for(lambda: not sim.snapshot().playing, "the pause", lambda: "still playing")
         before = sim.snapshot()
         assert not before.reflex and not before.reflex_active
         sim.set_reflex(True, {"gain_length": 0.0, "gain_velocity": 0.0, "gain_force": 0.0})
-        wait_for(lambda: sim.snapshot().reflex, 5, "the reflex to switch on")
+        wait_for(lambda: sim.snapshot().reflex, "the reflex to switch on", lambda: "the snapshot says off")
         snap = sim.snapshot()
         assert snap.t == before.t and snap.reflex_active
         np.testing.assert_allclose(snap.q, before.q, rtol=0, atol=1e-12)        # bumpless
@@ -932,15 +1092,17 @@ def test_the_reflex_switches_on_and_off_in_the_running_fmu(hand_spec, hand_fmu):
         assert snap.reflex_added < 1e-9                                         # nothing in transit yet
         sim.set_excitations(np.zeros(model.nmus))                               # the flexors let go: stretch
         sim.play(True)
-        wait_for(lambda: sim.snapshot().reflex_added > 1e-3, 20, "the reflex to change the excitations")
+        wait_for(lambda: sim.snapshot().reflex_added > 1e-3, "the reflex to change the excitations by 0.001",
+                 lambda: f"reflex_added {sim.snapshot().reflex_added:.2g} at t = {sim.snapshot().t:.3f} s")
         sim.set_reflex(True, {"gain_length": 2.0, "gain_velocity": 0.1, "delay": 0.03})
-        wait_for(lambda: dict(zip(REFLEX_NAMES, fmu._slave.getReal(vr)))["delay"] == 0.03, 5, "the new gains")
+        wait_for(lambda: dict(zip(REFLEX_NAMES, fmu._slave.getReal(vr)))["delay"] == 0.03, "the new gains in the FMU",
+                 lambda: f"{dict(zip(REFLEX_NAMES, fmu._slave.getReal(vr)))}")
         sim.play(False)
         sim.reset()
-        wait_for(lambda: sim.snapshot().t == 0.0, 5, "the reset")
+        wait_for(lambda: sim.snapshot().t == 0.0, "the reset to t = 0", lambda: f"t = {sim.snapshot().t:.3f} s")
         assert dict(zip(REFLEX_NAMES, fmu._slave.getReal(vr)))["gain_length"] == 2.0   # kept over the reset
         sim.set_reflex(False)
-        wait_for(lambda: not sim.snapshot().reflex, 5, "the reflex to switch off")
+        wait_for(lambda: not sim.snapshot().reflex, "the reflex to switch off", lambda: "the snapshot says on")
         got = dict(zip(REFLEX_NAMES, fmu._slave.getReal(vr)))
         assert all(got[g] == 0.0 for g in ("gain_length", "gain_velocity", "gain_force"))
         assert not sim.snapshot().reflex_active and sim.snapshot().reflex_added == 0.0
