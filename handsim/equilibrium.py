@@ -389,7 +389,7 @@ def _phase_posture(p: _Problem, maxiter: int):
     digits held, then a Newton solve of the whole problem's KKT conditions from the
     assembled point (it moves the wrist off its target where the wrist cannot be held
     exactly, and rebalances the digits for it)."""
-    nq, nm = p.nq, p.nm
+    nm = p.nm
     weight = np.concatenate([p.w, np.full(nm, _REG)])
     wtarget = np.concatenate([p.w * p.target, np.zeros(nm)])
     z = p.clip(np.concatenate([p.target, np.full(nm, 0.05)]))

@@ -241,7 +241,7 @@ def output_gains(p: Plant, Kx, Ku) -> Gains:
 
 def state_gains(p: Plant, g: Gains):
     """The law's linearisation as state feedback (Kx, Ku): what the loop really sees."""
-    nq, nm = p.nq, p.nmus
+    nm = p.nmus
     Fx = p.force_jac
     Kx = np.hstack([g.q, g.qd, np.zeros((nm, nm)), g.a]) + g.force @ Fx
     return Kx, np.asarray(g.u, float)
