@@ -8,7 +8,7 @@ import time
 import numpy as np
 
 from handsim import limits
-from handsim.derive import joint_curves, tendon_slack
+from handsim.derive import calibration_record, joint_curves, specific_tension, tendon_slack
 from handsim.derive import (arm_posture, data_checks, exact_linalg as xl, inertia, muscle_sources, muscles, myosim,
                passive, path_fit, postures, sampling, segment_sources, tree)
 
@@ -128,12 +128,17 @@ def derive(model_name: str = "hand24", log=_log_default) -> dict:
         out["solver"] = {"h_default": h, "h_default_source": why}
     # the tendons made taut at stated postures, then the joints' own measured elastic curves,
     # fitted against these relaxed muscles (the joint element is the measurement minus them)
+    log("F_max from PCSA x the calibrated specific tension (handsim.derive.specific_tension)")
+    out = specific_tension.apply(jsonable(out))
+    out["f_max_source"] = specific_tension.SUMMARY
     log("calibrating the tendon slack lengths to a resting tension (handsim.derive.tendon_slack)")
     out = tendon_slack.calibrate(jsonable(out))
     out["tendon_slack_source"] = tendon_slack.SUMMARY
     log("fitting the joint curves to the published passive moments (handsim.derive.joint_curves)")
     out = joint_curves.apply(jsonable(out))
     out["joint_curves_source"] = joint_curves.SUMMARY
+    log("measuring the calibrations' residuals on the derived hand (handsim.derive.calibration_record)")
+    out = calibration_record.record(jsonable(out))
     return jsonable(out)
 
 

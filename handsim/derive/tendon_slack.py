@@ -11,21 +11,24 @@ index FDS, FDP and FPL tendons during passive mobilisation of the wrist.
 The rule, one closed-form solve per muscle (no optimiser; bisection of the core's own balanced
 passive force to a relative 1e-13 in slack length, so every machine gets the same digits):
 
-- Extrinsic finger and thumb flexors (FDS, FDP, FPL): 0.98 N (0.1 kgf, the lowest value Schuind
-  et al. measured during passive wrist motion) with the wrist neutral and the fingers straight
+- Extrinsic finger and thumb flexors (FDS, FDP, FPL): the calibrated resting tension
+  (handsim/data/sources/calibration_choices.json: the smallest tension that gives every finger
+  30 deg of tenodesis, inside Schuind et al.'s measured 0.98-5.88 N; handsim tendon-slack finds
+  it) with the wrist neutral and the fingers straight
   (MCP, PIP, DIP 0; the thumb at q_pep). Why straight: Kamper et al. 2002's whole-joint torques
   (wrist neutral) are small flexion moments at full extension (MCP 0.029, PIP 0.015 N m) and
   cross zero at MCP 13 and PIP 7 deg, so the relaxed flexors are just taut when the finger is
   straight; made taut at a flexed posture instead (Su et al.'s, below), the model's relaxed
   muscles alone exceed Kamper's moments at the MCP and PIP by 0.26-0.36 N m RMS
   (``handsim tendon-slack`` shows both).
-- Extrinsic finger and thumb extensors and APL (EDC, EIP, EDM, EPL, EPB, APL): the same tension
-  at the reference posture, where the fingers are flexed. No in-vivo measurement of extensor
+- Extrinsic finger and thumb extensors and APL (EDC, EIP, EDM, EPL, EPB, APL): 0.98 N (0.1 kgf,
+  the lowest value Schuind et al. measured in the flexors during passive wrist motion) at the
+  reference posture, where the fingers are flexed. No in-vivo measurement of extensor
   resting tension was found: assumed, so that flexing the wrist or the fingers stretches them as
   the textbook's "the extensor tendons are passively tightened" says
   (handsim/data/sources/passive_joint_data.json); made taut with the fingers straight, EDC
   would need more than the bound allows.
-- Wrist muscles (ECRL, ECRB, ECU, FCR, FCU, PL): the same tension, at the corner of the wrist's
+- Wrist muscles (ECRL, ECRB, ECU, FCR, FCU, PL): 0.98 N too, at the corner of the wrist's
   (flexion, deviation) range where the muscle is longest, the digits at the reference posture:
   taut somewhere in the range, but slack over its middle, where Delp et al. 1996 measured the
   passive wrist moment "near zero in the central 150 deg of motion".
@@ -189,20 +192,36 @@ def _passive_forces(model, slack: np.ndarray, postures: list[np.ndarray]) -> np.
     return out
 
 
+def targets(flexor_target: float | None = None) -> dict:
+    """{group: (tension N, where it comes from)}: the flexors at the calibrated choice (or
+    ``flexor_target``, a study value), the extensors and wrist muscles at Schuind et al.'s
+    lowest measured value."""
+    from handsim.derive import calibration_choices
+    measured, measured_source = resting_tension()
+    choice = calibration_choices.load()["flexor_resting_tension_N"]
+    if flexor_target is None:
+        flexor = (choice["value"], f"calibrated: {choice['value']:.4g} N, {choice['target']}; bound "
+                  f"{choice['bound'][0]:.4g}-{choice['bound'][1]:.4g} N ({choice['bound_source']}); "
+                  f"chosen by {choice['chosen_by']}")
+    else:
+        t = float(flexor_target)
+        if not (math.isfinite(t) and 0.0 < t < 20.0):
+            raise SlackCalibrationError(f"target tension must lie in (0, 20) N (a relaxed tendon), got {flexor_target!r}")
+        flexor = (t, f"{t:g} N, a study value (the calibrated choice: {choice['value']:g} N)")
+    return {"flexor": flexor,
+            "extensor": (measured, measured_source + "; extensors: assumed equal to the lowest measured flexor "
+                         "value (no in-vivo extensor measurement found)"),
+            "wrist": (measured, measured_source + "; wrist muscles: assumed, placed at the range end to keep the "
+                      "central range slack (Delp et al. 1996)")}
+
+
 def calibrate(spec: dict, target: float | None = None) -> dict:
     """The spec with each grouped muscle's l_slack calibrated, recorded in its ``calibrated``
     block (target, posture, bound, residual, source value). ``target`` (N) replaces the
-    measured resting tension, for studies of the choice."""
+    flexors' calibrated resting tension, for studies of the choice."""
     from handsim.model import Model
 
-    target_N, target_source = resting_tension()
-    if target is not None:
-        target = float(target)
-        if not (math.isfinite(target) and 0.0 < target < 20.0):
-            raise SlackCalibrationError(f"target tension must lie in (0, 20) N (a relaxed tendon), got {target!r}")
-        target_source = f"{target:g} N, a study value (measured: {target_source})"
-    else:
-        target = target_N
+    by_group = targets(target)
     model = Model(copy.deepcopy(spec))
     model.set_gravity(False)
     q_ref = reference_posture(spec)
@@ -216,23 +235,24 @@ def calibrate(spec: dict, target: float | None = None) -> dict:
     l_ceopt = np.array([mu["l_ceopt"] for mu in spec["muscles"]], dtype=float)
     lo = source - BOUND_FIBRES * l_ceopt        # shortest allowed: the most tension
     hi = source + BOUND_FIBRES * l_ceopt
+    want = np.array([by_group[g][0] if g else 0.0 for g in groups])
     f_lo = _passive_forces(model, np.where(todo, lo, source), postures)
     f_hi = _passive_forces(model, np.where(todo, hi, source), postures)
     for i in np.flatnonzero(todo):
-        if not f_lo[i] >= target:
+        if not f_lo[i] >= want[i]:
             raise SlackCalibrationError(
                 f"{names[i]}: even a tendon slack {BOUND_FIBRES:g} L_CEopt shorter ({lo[i] * 1e3:.1f} mm against "
                 f"{source[i] * 1e3:.1f} mm) carries only {f_lo[i]:.3g} N at the calibration posture, "
-                f"target {target:.3g} N")
-        if not f_hi[i] <= target:
+                f"target {want[i]:.3g} N")
+        if not f_hi[i] <= want[i]:
             raise SlackCalibrationError(
                 f"{names[i]}: even a tendon slack {BOUND_FIBRES:g} L_CEopt longer ({hi[i] * 1e3:.1f} mm) carries "
-                f"{f_hi[i]:.3g} N at the calibration posture, above the target {target:.3g} N")
+                f"{f_hi[i]:.3g} N at the calibration posture, above the target {want[i]:.3g} N")
     a, b = lo.copy(), hi.copy()                # force(a) >= target >= force(b), force decreasing in slack
     while np.any(todo & (b - a > RELATIVE_TOL * source)):
         mid = np.where(todo, 0.5 * (a + b), source)
         f = _passive_forces(model, mid, postures)
-        up = todo & (f >= target)
+        up = todo & (f >= want)
         a = np.where(up, mid, a)
         b = np.where(todo & ~up, mid, b)
     slack = np.where(todo, 0.5 * (a + b), source)
@@ -255,27 +275,23 @@ def calibrate(spec: dict, target: float | None = None) -> dict:
                  "the reference posture with the fingers straight" if groups[i] != "wrist" else
                  f"the wrist-range corner where it is longest (flexion {math.degrees(q[dof_names.index('flexion')]):+.1f}, "
                  f"deviation {math.degrees(q[dof_names.index('deviation')]):+.1f} deg), the digits at the reference posture")
-        mu["calibrated"] = {"l_slack": {
+        mu.setdefault("calibrated", {})["l_slack"] = {
             "value": float(slack[i]),
             "source_value": float(source[i]),
             "source_provenance": mu["provenance"]["l_slack"],
             "change_mm": float(1e3 * (slack[i] - source[i])),
-            "target": f"balanced passive force {target:.6g} N (activation 0, gravity off) at {where}",
-            "target_source": target_source if groups[i] == "flexor" else (
-                target_source + "; extensors: the flexors' value, assumed (no in-vivo extensor measurement found)"
-                if groups[i] == "extensor" else
-                target_source + "; wrist muscles: assumed, placed at the range end to keep the central range slack "
-                "(Delp et al. 1996)"),
+            "target": f"balanced passive force {want[i]:.6g} N (activation 0, gravity off) at {where}",
+            "target_source": by_group[groups[i]][1],
             "posture_rad": [float(v) for v in q],
             "bound": f"source value +- {BOUND_FIBRES:g} L_CEopt: {lo[i] * 1e3:.2f}-{hi[i] * 1e3:.2f} mm (chosen: "
                      "less than the force-length width W = 0.56 L_CEopt)",
-            "residual_N": float(achieved[i] - target),
+            "residual_N": float(achieved[i] - want[i]),
             "fibre_at_posture": float(math.hypot(checked.split(checked.rest_state(q))[2][i],
                                                  math.sin(mu["pennation_opt"]))),
-        }}
+        }
         mu["l_slack"] = float(slack[i])
         mu["provenance"]["l_slack"] = (f"calibrated (handsim.derive.tendon_slack; target, bound and residual in "
-                                       f"'calibrated'): {target:.4g} N resting tension at "
+                                       f"'calibrated'): {want[i]:.4g} N resting tension at "
                                        f"{where}; source value {source[i] * 1e3:.2f} mm ({mu['provenance']['l_slack']})")
     return new
 

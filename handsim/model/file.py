@@ -26,15 +26,25 @@ def model_path(name_or_path: str | Path) -> Path:
 PAPER_SUFFIX = "-paper"
 
 
-def uncalibrated(spec: dict) -> dict:
-    """The spec with every calibrated tendon slack length back at its source value (the
-    ``calibrated`` blocks of handsim.derive.tendon_slack removed)."""
+CALIBRATED_KEYS = ("f_max", "l_slack")
+
+
+def uncalibrated(spec: dict, keys: tuple[str, ...] = CALIBRATED_KEYS) -> dict:
+    """The spec with each calibrated muscle value of ``keys`` back at its source value (the
+    ``calibrated`` blocks of handsim.derive.specific_tension and handsim.derive.tendon_slack
+    removed), and without the model's ``calibration`` record once nothing calibrated is left."""
     new = copy.deepcopy(spec)
     for mu in new["muscles"]:
-        cal = mu.pop("calibrated", {}).get("l_slack")
-        if cal is not None:
-            mu["l_slack"] = float(cal["source_value"])
-            mu["provenance"]["l_slack"] = cal["source_provenance"] + " (uncalibrated)"
+        blocks = mu.get("calibrated", {})
+        for key in keys:
+            cal = blocks.pop(key, None)
+            if cal is not None:
+                mu[key] = float(cal["source_value"])
+                mu["provenance"][key] = cal["source_provenance"] + " (uncalibrated)"
+        if "calibrated" in mu and not blocks:
+            del mu["calibrated"]
+    if set(keys) >= set(CALIBRATED_KEYS):
+        new.pop("calibration", None)
     return new
 
 
@@ -42,7 +52,8 @@ def paper_variant(spec: dict) -> dict:
     """The paper's passive mechanics on the model `spec`, named <name>-paper: the model the
     paper's table 4 is compared with. Its joints are eq 2 only (the weak springs and damping in
     each DoF's ``paper`` block, no measured joint curves) and its tendons keep their source
-    slack lengths (each calibrated muscle's ``source_value``, handsim.derive.tendon_slack)."""
+    slack lengths and F_max (each calibrated muscle's ``source_value``, handsim.derive.tendon_slack
+    and handsim.derive.specific_tension)."""
     new = uncalibrated(spec)
     new["name"] = spec["name"] + PAPER_SUFFIX
     for d in new["dofs"]:

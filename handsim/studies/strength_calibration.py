@@ -43,15 +43,15 @@ def recalibrated_spec(spec: dict, sigma: float, pcsa: dict) -> dict:
     """The model spec with F_max = PCSA x sigma (N/cm2) for each muscle with a PCSA, its tendon
     slack lengths calibrated again and its joint curves fitted again, as the derivation does;
     raises handsim.derive.tendon_slack.SlackCalibrationError where a muscle cannot be calibrated."""
+    from handsim.derive import specific_tension
+    from handsim.model.file import uncalibrated
     from handsim.studies.tendon_slack import calibrated_model_spec
 
     if not (isinstance(sigma, (int, float)) and math.isfinite(sigma) and sigma > 0):
         raise ValueError(f"specific tension {sigma!r}: must be a finite tension > 0 N/cm2")
-    s = copy.deepcopy(spec)
-    for mu in s["muscles"]:
-        if mu["name"] in pcsa:
-            mu["f_max"] = float(pcsa[mu["name"]]) * float(sigma)
-    return calibrated_model_spec(s, None)         # the measured resting tension, as the derivation
+    s = uncalibrated(spec, ("f_max",))
+    s = specific_tension.apply(s, float(sigma))
+    return calibrated_model_spec(s, None)         # the calibrated resting tensions, as the derivation
 
 
 def measure(spec: dict) -> dict:

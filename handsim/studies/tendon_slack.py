@@ -72,7 +72,8 @@ def without_joint_curves(spec: dict) -> dict:
     """The spec as the derivation had it before the calibration and the joint curves: the
     source slack lengths and each DoF's paper spring back."""
     from handsim.model.file import uncalibrated
-    s = uncalibrated(spec)
+    s = uncalibrated(spec, ("l_slack",))        # F_max stays calibrated: the study is of the slack
+    s.pop("calibration", None)
     for d in s["dofs"]:
         paper = d.pop("paper", None)
         if paper is not None:
