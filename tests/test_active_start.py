@@ -59,9 +59,9 @@ def assert_static_equilibrium(m, x, a):
 
 # activations from which hs_static_equilibrium finds no equilibrium near q_pep on its own,
 # while raising them from the passive equilibrium gets there
-HOMOTOPY_A0 = {"ECRL": 0.215, "ECRB": 0.145, "FCR": 0.233, "PL": 0.078, "FDPL": 0.058, "FDPR": 0.234,
-               "FDPM": 0.261, "FDPI": 0.095, "EDCR": 0.178, "EDCI": 0.044, "EDM": 0.084, "EPL": 0.17,
-               "EPB": 0.27, "FPL": 0.134, "APL": 0.122}
+HOMOTOPY_A0 = {"ECRL": 0.34, "ECU": 0.314, "FCR": 0.184, "FCU": 0.059, "FDSL": 0.417, "FDSR": 0.413,
+               "FDSI": 0.138, "FDPL": 0.228, "FDPR": 0.468, "FDPM": 0.184, "EDCL": 0.004, "EDCR": 0.03,
+               "EDM": 0.033, "EIP": 0.361, "EPL": 0.102, "EPB": 0.451, "APL": 0.475}
 REFUSAL = "no static equilibrium with activations a0 found from the start posture q0"
 
 

@@ -145,17 +145,19 @@ def test_initialization_mode_equals_central_differences(unzipped, fmi, start):
 
 
 def test_the_tension_at_q0_scales_with_strength_as_its_derivative_says(unzipped):
-    """Issue 25: at q0 with a0.FDPI = 0.5, force.FDPI is 95.8 N at strength 1 and 191.6 N at
-    2; its derivative in strength is the tension's part that scales with F_max (all but the
-    series element's floor) plus the fibre's shift, and integrates to the difference."""
+    """Issue 25: at q0 with a0.FDPI = 0.5, force.FDPI doubles from strength 1 to 2; its
+    derivative in strength is the tension's part that scales with F_max (all but the series
+    element's floor) plus the fibre's shift, and integrates to the difference."""
+    from handsim.model.file import read_model_file
+    f_max = next(m["f_max"] for m in read_model_file("hand24")[0]["muscles"] if m["name"] == "FDPI")
     inst = Instance(unzipped[2][1], 2)
-    try:   # (the tension at strength 1 is 97.4 N with this model's present tables)
+    try:   # (the tension at strength 1 is about 0.49 F_max: the active force, not the passive floor)
         values, slopes = [], []
         for k in np.linspace(1.0, 2.0, 9):
             inst.enter_initialization({"start.equilibrium": False, "a0.FDPI": 0.5, "strength": k})
             values.append(inst.outputs_now()[inst.outputs.index("force.FDPI")])
             slopes.append(inst.directional(["force.FDPI"], "strength")[0])
-        assert values[0] > 50.0 and values[-1] == pytest.approx(2.0 * values[0], rel=1e-3)
+        assert values[0] > 0.4 * f_max and values[-1] == pytest.approx(2.0 * values[0], rel=1e-3)
         # Simpson's rule over the exact slopes against the values' difference
         w = np.array([1, 4, 2, 4, 2, 4, 2, 4, 1]) / 24.0
         assert float(w @ np.array(slopes)) == pytest.approx(values[-1] - values[0], rel=1e-5)

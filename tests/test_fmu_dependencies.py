@@ -138,7 +138,8 @@ def test_initial_unknowns_move_only_with_their_declared_knowns(unzipped, fmi):
         for strength in (1.0, 2.0):
             inst.enter_initialization({**AT_Q0, "a0.FDPI": 0.5, "strength": strength})
             tension[strength] = inst.get_outputs()["force.FDPI"]
-        assert tension[1.0] > 50.0 and tension[2.0] == pytest.approx(2.0 * tension[1.0], rel=1e-3)
+        f_max = next(m["f_max"] for m in spec["muscles"] if m["name"] == "FDPI")
+        assert tension[1.0] > 0.4 * f_max and tension[2.0] == pytest.approx(2.0 * tension[1.0], rel=1e-3)
         assert {"strength", "strength.FDPI"} <= deps[f"q.{spec['dofs'][0]['name']}"]
         assert {"strength", "strength.FDPI", "gravity"} <= deps["force.FDPI"]
     finally:

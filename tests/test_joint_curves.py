@@ -142,16 +142,19 @@ def test_the_wrist_passive_moment_is_near_zero_over_its_range(hand):
 
 def test_the_paper_variant_is_eq_2(hand, paper):
     """hand24-paper: the paper's springs and damping, no curve, the tendons' source slack
-    lengths; otherwise the same model."""
+    lengths and the muscles' source F_max; otherwise the same model."""
     for a, b in zip(hand.spec["dofs"], paper.spec["dofs"]):
         assert b["stiffness"] == a["paper"]["stiffness"] and b["damping"] == a["paper"]["damping"]
         assert not any(b.get(k) for k in CURVE_KEYS)
     assert paper.name == "hand24-paper" and paper.guid != hand.guid
     for a, b in zip(hand.spec["muscles"], paper.spec["muscles"]):
-        cal = a.get("calibrated", {}).get("l_slack")
-        assert b["l_slack"] == (cal["source_value"] if cal else a["l_slack"]) and "calibrated" not in b
-        assert {k: v for k, v in a.items() if k not in ("l_slack", "calibrated", "provenance")} == \
-               {k: v for k, v in b.items() if k not in ("l_slack", "calibrated", "provenance")}
+        assert "calibrated" not in b
+        for key in ("l_slack", "f_max"):            # the source values: the paper's tendons and strength
+            cal = a.get("calibrated", {}).get(key)
+            assert b[key] == (cal["source_value"] if cal else a[key]), (a["name"], key)
+        assert {k: v for k, v in a.items() if k not in ("l_slack", "f_max", "calibrated", "provenance")} == \
+               {k: v for k, v in b.items() if k not in ("l_slack", "f_max", "calibrated", "provenance")}
+    assert "calibration" in hand.spec and "calibration" not in paper.spec
 
 
 def test_every_curve_records_its_source_and_fit(hand):

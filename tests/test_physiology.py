@@ -50,10 +50,14 @@ def test_source_file_carries_source_licence_and_citation():
 
 # ---------------------------------------------------------------- equality to the source
 
+def _source(m, key):
+    """A muscle's value before the derivation's calibrations (specific_tension, tendon_slack)."""
+    cal = m.get("calibrated", {}).get(key)
+    return (cal["source_value"], cal["source_provenance"]) if cal else (m[key], m["provenance"][key])
+
+
 def _source_slack(m):
-    """A muscle's tendon slack before the calibration to the relaxed hand (tendon_slack)."""
-    cal = m.get("calibrated", {}).get("l_slack")
-    return (cal["source_value"], cal["source_provenance"]) if cal else (m["l_slack"], m["provenance"]["l_slack"])
+    return _source(m, "l_slack")
 
 
 def test_das_muscles_equal_source_after_map(mj):
@@ -64,8 +68,9 @@ def test_das_muscles_equal_source_after_map(mj):
         for ours, theirs in (("f_max", "fmax"), ("l_ceopt", "lceopt"), ("pennation_opt", "pennopt"),
                              ("pee_slack", "PEEslack"), ("v_max", "vmax"), ("t_act", "tact"),
                              ("t_deact", "tdeact")):
-            assert m[ours] == s[theirs], (name, ours)
-            assert m["provenance"][ours].startswith("das-hand"), (name, ours)
+            value, prov = _source(m, ours)
+            assert value == s[theirs], (name, ours)
+            assert prov.startswith("das-hand"), (name, ours)
         # tendon slack: theirs plus the mean offset of our path over theirs, recomputed here
         # from the committed polynomial on a fresh sample of the shared joint space
         box = das_map.shared_box(s, ranges)
@@ -86,7 +91,7 @@ def test_wrist_muscles_equal_mobl_table(mj):
         assert (m["l_ceopt"], slack) == (lce, ls)
         assert m["pennation_opt"] == pytest.approx(np.radians(pen), abs=1e-12)
         assert "Holzbaur" in m["provenance"]["l_ceopt"] and "Holzbaur" in prov
-        assert m["f_max"] == m["myosim_parameters"]["f_max"]
+        assert _source(m, "f_max")[0] == m["myosim_parameters"]["f_max"]
 
 
 def test_every_value_has_a_provenance_and_none_is_calibrated_silently(mj):
@@ -99,14 +104,21 @@ def test_every_value_has_a_provenance_and_none_is_calibrated_silently(mj):
             if "calibrated" in text:
                 assert "target" in text, (m["name"], key)
                 cal = m["calibrated"][key]          # its target, bound and residual beside it
-                assert cal["target"] and cal["bound"] and abs(cal["residual_N"]) < 1e-6, (m["name"], key)
-                assert cal["value"] == m[key], (m["name"], key)
+                assert cal["target"] and cal["bound"] and cal["value"] == m[key], (m["name"], key)
+                if key == "l_slack":
+                    assert abs(cal["residual_N"]) < 1e-6, m["name"]
+                else:                               # F_max: its whole-hand residual, in the model's record
+                    assert cal["residual"].startswith("the model's 'calibration' block"), m["name"]
+                    assert cal["value"] == pytest.approx(cal["pcsa_cm2"] * cal["specific_tension_N_per_cm2"],
+                                                         rel=1e-9), m["name"]
         assert 1.1 <= m["pee_slack"] <= 1.4 and m["v_max"] > 0 and 0 < m["t_act"] < m["t_deact"]
 
 
-def test_edcl_is_39_4_newton(mj):
+def test_edcl_source_is_39_4_newton(mj):
+    """The authors' EDCL (39.4 N, not myo-sim's 139.4 N) is the source value the specific
+    tension's calibration replaces."""
     m = next(m for m in mj["muscles"] if m["name"] == "EDCL")
-    assert m["f_max"] == 39.4 and m["myosim_parameters"]["f_max"] == pytest.approx(139.4)
+    assert _source(m, "f_max")[0] == 39.4 and m["myosim_parameters"]["f_max"] == pytest.approx(139.4)
 
 
 def test_every_tendon_slack_positive_and_fibres_physiological(mj):

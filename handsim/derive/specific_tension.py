@@ -52,7 +52,8 @@ def apply(spec: dict, sigma: float | None = None) -> dict:
             "residual": "the model's 'calibration' block: each wrist moment against Delp et al.'s range and mean",
         }
         mu["f_max"] = f
-        mu["provenance"]["f_max"] = (f"calibrated (handsim.derive.specific_tension): PCSA {pcsa[mu['name']]:g} cm2 "
+        mu["provenance"]["f_max"] = (f"calibrated (handsim.derive.specific_tension; target and bound in 'calibrated', the "
+                                     f"residual in the model's 'calibration'): PCSA {pcsa[mu['name']]:g} cm2 "
                                      f"({src}) x {sigma:g} N/cm2; source value {mu['calibrated']['f_max']['source_value']:g} N "
                                      f"({mu['calibrated']['f_max']['source_provenance']})")
     return new
