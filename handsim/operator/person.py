@@ -40,16 +40,18 @@ Parameters (OperatorParams), with their sources:
   (2.5 rad/s at 0.2 s), so it limits what the operator can command without setting the loop's
   crossover.
 - crossover 0.5 (omega_c = 2.5 rad/s at 0.2 s), integral ratio 2, bias 0, kd 0: chosen by a
-  coarse tuning on hand24 at delay 0.2 s without co-contraction (crossover 0.5 and 0.8, ratio
-  1 and 2, noise 0 and 0.1 on the tac sequence: crossover 0.5 completed 7 of 13 targets, 0.8
-  6; ratio 2 in a shorter mean time, 4.3 s against 5.8 s), then held fixed for every variant and delay: a person trained on one hand who meets
-  another. An unbalanced bias is off: with the wrist's near-zero passive stiffness any
-  imbalance of the channels drives it to a joint limit.
-- cocontraction 0.1: a balanced co-contraction (mean channel activity 0.1, its net moment on
-  the target's DoFs projected out), as people co-contract to stiffen a joint they cannot
-  hold by feedback alone; chosen from 0, 0.02, 0.05, 0.1, 0.15, 0.25 on hand24 at 0.2 s
-  (0, 0.02 and 0.05: 7, 6 and 6 of 13 targets, wrist flexion and extension lost to a limit cycle
-  between the joint's limits; 0.1 and 0.15: 8 of 13; 0.25: 7 of 13).
+  coarse tuning on hand24 at delay 0.2 s without co-contraction, repeated on the model with
+  calibrated strength (F_max = PCSA x 62.5 N/cm2) and tendons: crossover 0.5 and 0.8, ratio 1
+  and 2, noise 0 and 0.1 on the tac sequence, seed 0: crossover 0.5 with ratio 2 completed 7 of
+  13 targets (mean 3.4 s), ratio 1 6 (5.5 s), crossover 0.8 4-6; then held fixed for every
+  variant and delay: a person trained on one hand who meets another. An unbalanced bias is
+  off: with the wrist's near-zero passive stiffness any imbalance of the channels drives it to
+  a joint limit.
+- cocontraction 0: a balanced co-contraction (mean channel activity, its net moment on the
+  target's DoFs projected out) is what people use to stiffen a joint they cannot hold by
+  feedback alone, but on this hand it does not help: chosen from 0, 0.02, 0.05, 0.1, 0.15, 0.25
+  on hand24 at 0.2 s, seed 0, they completed 7, 5, 5, 3, 5 and 5 of 13 targets. (On the
+  model's earlier, 2-3 times stronger muscles 0.1 and 0.15 were best, 8 of 13.)
 - h 0.01 s: chosen: the control period and FMU communication step (a 100 Hz display).
 """
 from __future__ import annotations
@@ -68,7 +70,7 @@ class OperatorParams:
     integral_ratio: float = 2.0   # r: the PI zero at omega_c * r, chosen (module docstring)
     kd: float = 0.0               # velocity feedback (dimensionless, on the seen velocity), chosen: off
     bias: float = 0.0             # channel activity at zero command (unbalanced), chosen: off
-    cocontraction: float = 0.1    # mean activity of a balanced co-contraction (module docstring), chosen
+    cocontraction: float = 0.0    # mean activity of a balanced co-contraction (module docstring), chosen
     bandwidth_hz: float = 2.0     # low-pass corner of the command, chosen
     noise_cv: float = 0.1         # signal-dependent noise CV (Harris & Wolpert 1998 form), chosen value
     h: float = 0.01               # s, control period = FMU communication step, chosen
