@@ -229,12 +229,13 @@ MAX_INTERNAL_STEPS = 100_000    # per doStep (about 1.5 s of CPU): a longer doSt
 # (the derivation writes it from MEASURED_SOLVER_H: the largest h up to which the paper's test
 # through the FMU stays within 0.5 deg RMS of the stiff reference, `handsim choose-step`);
 # DEFAULT_SOLVER_H is used for a model file without one (hand37, structure variants): an
-# earlier measurement on hand24 (0.12 deg at 3 ms, 0.44 at 6 ms, 0.53 at 7 ms).
+# earlier measurement on hand24 (0.12 deg at 3 ms, 0.44 at 6 ms, 0.53 at 7 ms); on the hand37 of
+# calibrated strength and tendons choose-step gives 0.32 deg at 6 ms (7 ms: 0.47, 8 ms: 2.64).
 DEFAULT_SOLVER_H = 6e-3
 MEASURED_SOLVER_H = {
-    "hand24": (4e-3, "handsim choose-step (calibrated tendons): RMS error of the paper's test through the FMU "
-                     "against the stiff reference 0.13 deg at 3 ms, 0.21 at 4 ms, 0.82 at 5 ms, 0.77 at 6 ms, 0.31 at "
-                     "7 ms, 1.27 at 10 ms; 4 ms: the largest h with every step up to it within 0.5 deg"),
+    "hand24": (9e-3, "handsim choose-step (calibrated strength and tendons): RMS error of the paper's test through "
+                     "the FMU against the stiff reference 0.13 deg at 3 ms, 0.18 at 4 ms, 0.26 at 6 ms, 0.43 at 8 ms, "
+                     "0.496 at 9 ms, 1.99 at 10 ms; 9 ms: the largest h with every step up to it within 0.5 deg"),
 }
 
 if __name__ == "__main__":

@@ -82,7 +82,7 @@ def test_calibration_reaches_its_target_in_a_freshly_compiled_model(base_spec):
     new = tendon_slack.calibrate(base_spec)
     again = tendon_slack.calibrate(base_spec)
     assert [m["l_slack"] for m in new["muscles"]] == [m["l_slack"] for m in again["muscles"]]   # same digits
-    target, _ = tendon_slack.resting_tension()
+    targets = tendon_slack.targets()           # per group: the flexors' calibrated tension, else Schuind's
     model = Model(copy.deepcopy(new))          # compiled from the new tables, not the run-time copy
     model.set_gravity(False)
     calibrated = 0
@@ -97,7 +97,7 @@ def test_calibration_reaches_its_target_in_a_freshly_compiled_model(base_spec):
         assert abs(mu["l_slack"] - old["l_slack"]) <= tendon_slack.BOUND_FIBRES * mu["l_ceopt"] + 1e-15
         assert c["source_value"] == old["l_slack"] and "calibrated" in mu["provenance"]["l_slack"]
         force = model.muscle_forces(model.rest_state(np.array(c["posture_rad"])))[i]
-        assert force == pytest.approx(target, abs=1e-6), mu["name"]
+        assert force == pytest.approx(targets[group][0], abs=1e-6), mu["name"]
         assert abs(c["residual_N"]) < 1e-6
     assert calibrated == 24
     filed = read_model_file("hand24")[0]["muscles"]          # what the model file holds (12 digits)
@@ -121,10 +121,11 @@ def relaxed_hand24():
 @pytest.mark.slow
 def test_tenodesis_in_every_finger(relaxed_hand24):
     """Wrist held at 45 deg extension against 45 deg flexion, gravity on: every finger's MCP +
-    PIP flexes with wrist extension (27-41 deg in hand24; 6 deg in the middle finger with the
-    source slack lengths). A 30-deg floor is not reached by the middle finger (27.4): a
-    finding the study reports, so the floor here is what the model gives, 25 deg."""
-    assert min(relaxed_hand24["tenodesis_deg"].values()) >= 25.0
+    PIP flexes with wrist extension by at least the 30 deg floor the flexors' resting tension
+    is calibrated to (30-41 deg in hand24; 6 deg in the middle finger with the source slack
+    lengths)."""
+    from handsim.studies.tendon_slack import TENODESIS_FLOOR_DEG
+    assert min(relaxed_hand24["tenodesis_deg"].values()) >= TENODESIS_FLOOR_DEG
     assert max(relaxed_hand24["tenodesis_deg"].values()) <= 90.0        # Su et al.'s slope gives 65
 
 

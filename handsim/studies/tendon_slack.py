@@ -3,10 +3,13 @@
     python -m handsim.studies.tendon_slack [--model hand24] [--tension N ...] [--json OUT]
 
 Rows: the source slack lengths (uncalibrated, joint curves re-fitted to them); the model file
-(handsim.derive.tendon_slack: the flexors taut at 0.98 N, Schuind et al. 1992's lowest measured
-value, with the fingers straight); and the alternatives: the flexors taut at the flexed
-reference posture (at 0.98 N and lower study tensions), or straight at a lower tension (0.3 N)
-or a higher one (1.96 N, 0.2 kgf, the next 0.1-kgf step of Schuind's measured range). Each
+(handsim.derive.tendon_slack: the flexors taut at their calibrated resting tension with the
+fingers straight, the extensors and wrist muscles at 0.98 N, Schuind et al. 1992's lowest
+measured value); and the alternatives, each changing the flexors' tension only: taut at the
+flexed reference posture (at 0.98 N and lower study tensions), or straight at a lower tension
+(0.3 N) or a higher one (1.96 N, 0.2 kgf, the next 0.1-kgf step of Schuind's measured range);
+and the floor: the smallest flexor tension (fingers straight) that gives every finger the
+30 deg of tenodesis, which the model file's calibrated value is (rounded up to 0.01 N). Each
 alternative is calibrated, its joint curves re-fitted against its relaxed muscles
 (handsim.derive.joint_curves: the joint element is the measured whole-joint moment minus the
 muscles'), and the hand is measured:
