@@ -236,6 +236,10 @@ MEASURED_SOLVER_H = {
     "hand24": (9e-3, "handsim choose-step (calibrated strength and tendons): RMS error of the paper's test through "
                      "the FMU against the stiff reference 0.13 deg at 3 ms, 0.18 at 4 ms, 0.26 at 6 ms, 0.43 at 8 ms, "
                      "0.496 at 9 ms, 1.99 at 10 ms; 9 ms: the largest h with every step up to it within 0.5 deg"),
+    # the paper's variant (handsim.model.file.paper_variant takes its own, not its base's)
+    "hand24-paper": (7e-3, "handsim choose-step --model hand24-paper: RMS error of the paper's test through the FMU "
+                           "against the stiff reference 0.18 deg at 3 ms, 0.35 at 6 ms, 0.48 at 7 ms, 6.83 at 8 ms, "
+                           "7.09 at 9 ms; 7 ms: the largest h with every step up to it within 0.5 deg"),
 }
 
 if __name__ == "__main__":

@@ -54,8 +54,15 @@ def paper_variant(spec: dict) -> dict:
     each DoF's ``paper`` block, no measured joint curves) and its tendons keep their source
     slack lengths and F_max (each calibrated muscle's ``source_value``, handsim.derive.tendon_slack
     and handsim.derive.specific_tension)."""
+    from handsim import limits
     new = uncalibrated(spec)
     new["name"] = spec["name"] + PAPER_SUFFIX
+    # the default step measured for the calibrated model does not carry over: the variant's own,
+    # where it was measured, else the FMU's general default
+    new.pop("solver", None)
+    if new["name"] in limits.MEASURED_SOLVER_H:
+        h, why = limits.MEASURED_SOLVER_H[new["name"]]
+        new["solver"] = {"h_default": h, "h_default_source": why}
     for d in new["dofs"]:
         paper = d.get("paper")
         if paper is None:

@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="hand24" guid="{cdc5b7ab-8d3b-bd56-8cf9-7302d1503e09}" description="Musculoskeletal hand model hand24 (after Blana et al. 2017): 22 DoF (the paper's model has 23: it adds a coupled CMC 4/5 flexion that MyoHand lacks), 24 Hill-type muscles driven by excitations, stepped by a linearised backward-Euler (Rosenbrock) method with exact Jacobians" author="the handsim developers" version="0.1.0" copyright="handsim; model data from myo-sim (Apache-2.0) and the cited sources in the model file" license="Apache-2.0" generationTool="handsim 0.1.0" generationDateAndTime="" variableNamingConvention="structured" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="hand24" guid="{6d6c9d93-c7ad-da84-1a4b-9ec13ccd8b44}" description="Musculoskeletal hand model hand24 (after Blana et al. 2017): 22 DoF (the paper's model has 23: it adds a coupled CMC 4/5 flexion that MyoHand lacks), 24 Hill-type muscles driven by excitations, stepped by a linearised backward-Euler (Rosenbrock) method with exact Jacobians" author="the handsim developers" version="0.1.0" copyright="handsim; model data from myo-sim (Apache-2.0) and the cited sources in the model file" license="Apache-2.0" generationTool="handsim 0.1.0" generationDateAndTime="" variableNamingConvention="structured" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="HandSim" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="false" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="true">
     <SourceFiles>
       <File name="fmi2_hand.c" />
@@ -77,10 +77,10 @@
     <Category name="logDebug" description="per-call details (doStep sizes, values set); off unless enabled by fmi2SetDebugLogging" />
     <Category name="logAll" description="all of the above" />
   </LogCategories>
-  <DefaultExperiment startTime="0.0" stopTime="4.0" stepSize="0.004" />
+  <DefaultExperiment startTime="0.0" stopTime="4.0" stepSize="0.009" />
   <ModelVariables>
     <ScalarVariable name="solver.h" valueReference="0" description="internal step of the linearised backward-Euler (Rosenbrock) stepper; each doStep takes ceil(H / solver.h) equal steps (1e-05 s &lt;= solver.h &lt;= 0.05 s)" causality="parameter" variability="fixed" initial="exact">
-      <Real declaredType="Time" unit="s" min="1e-05" max="0.05" start="0.004" />
+      <Real declaredType="Time" unit="s" min="1e-05" max="0.05" start="0.009" />
     </ScalarVariable>
     <ScalarVariable name="gravity" valueReference="1" description="gravity acts on the hand" causality="parameter" variability="fixed" initial="exact">
       <Boolean start="true" />
