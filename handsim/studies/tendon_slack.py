@@ -152,7 +152,7 @@ def measure(spec: dict, label: str) -> dict:
         "kamper_max_rms_Nm": max(v["rms_residual_Nm"] for v in fits.values()),
         "flexor_rest_tension_N": {model.muscle_names[k]: float(f0[k]) for k in flexors},
         "slack_change_mm": {mu["name"]: mu["calibrated"]["l_slack"]["change_mm"]
-                            for mu in spec["muscles"] if "calibrated" in mu},
+                            for mu in spec["muscles"] if "l_slack" in mu.get("calibrated", {})},
     }
 
 
