@@ -111,7 +111,7 @@ def test_sections_follow_the_figures():
     assert "1.432 N" not in rf.sections(figures)["tendon-slack-table"]
     # the strength calibration's table follows its study's figures
     other = _with(figures, "strength_calibration", lambda c: c["current"]["wrist"].__setitem__("wrist_flexion_all", 54.321))
-    assert "| 54.3 * |" in rf.sections(other)["strength-calibration-table"]
+    assert "| the model file's F_max | 54.3 " in rf.sections(other)["strength-calibration-table"]
     assert "54.3" not in rf.sections(figures)["strength-calibration-table"]
     # the operator page's prose numbers: counted from the rows, the cost, the paper run's MREs
     doc = figures["operator"]
