@@ -132,9 +132,9 @@ def paper_table(p: dict, b: dict, eq2: dict | None = None) -> list[str]:
             row.append(" / ".join(_num(eq2["mre"].get(name, {}).get(e), ".2f") for e in ("min", "max")))
         rows.append(row)
     header = ["", "paper",
-              f"handsim ({p['model']}, measured joints, calibrated tendons)" if eq2 else f"handsim ({p['model']})"]
+              f"handsim ({p['model']}, measured joints, calibrated strength and tendons)" if eq2 else f"handsim ({p['model']})"]
     if eq2:
-        header.append(f"handsim ({eq2['model']}: the paper's eq-2 joints and tendon slack)")
+        header.append(f"handsim ({eq2['model']}: the paper's eq-2 joints, F_max and tendon slack)")
     return _table(header, rows)
 
 

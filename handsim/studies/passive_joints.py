@@ -50,7 +50,7 @@ def table(rows: list[dict]) -> str:
     def cell(c):
         dom = ", ".join(f"{n} {w:.2f}" for n, w in c["dominant"])
         return f"{c['mre']:.2f} ({c['n_unstable']}; {dom})"
-    out = ["| equilibrium | paper's joints and tendons (hand24-paper) | hand24, same posture and activations "
+    out = ["| equilibrium | paper's joints, muscles and tendons (hand24-paper) | hand24, same posture and activations "
            "| hand24, re-solved |",
            "|---|---|---|---|"]
     for r in rows:
