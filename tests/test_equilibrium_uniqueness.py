@@ -66,14 +66,24 @@ def test_release_probes_keep_a_point_when_the_gain_is_below_the_margin():
 
 @pytest.fixture(scope="module")
 def taut_flexors():
-    """hand24 with the tendon slack lengths calibrated for flexors taut at 1.96 N (not
-    0.98 N): its posture B's most-effort equilibrium has a rival that holds PL at 0, lower
-    by 2.7e-7 in sum u^2, which the fixed starts found or missed by the start."""
+    """hand24 as it was before its strength was calibrated (the source F_max) with every
+    calibrated tendon taut at 1.96 N (not 0.98 N): its posture B's most-effort equilibrium has a
+    rival that holds PL at 0, lower by 2.7e-7 in sum u^2, which the fixed starts found or
+    missed by the start. (The calibrated hand has no such near-tie there; this one is kept
+    because it is a documented case of the rule.)"""
+    from handsim.derive import tendon_slack
     from handsim.model import Model
-    from handsim.model.file import read_model_file
+    from handsim.model.file import read_model_file, uncalibrated
     from handsim.studies.tendon_slack import calibrated_model_spec
     spec, _ = read_model_file("hand24")
-    return Model(calibrated_model_spec(spec, 0.2 * 9.80665))
+    taut = 0.2 * 9.80665
+    saved = tendon_slack.targets
+    try:        # the rule of that time: one tension for the flexors, extensors and wrist muscles
+        tendon_slack.targets = lambda flexor_target=None: {g: (taut, "a study value") for g in
+                                                           ("flexor", "extensor", "wrist")}
+        return Model(calibrated_model_spec(uncalibrated(spec, ("f_max",)), taut))
+    finally:
+        tendon_slack.targets = saved
 
 
 @pytest.mark.slow

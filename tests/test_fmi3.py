@@ -478,12 +478,14 @@ def test_step_too_long_for_the_internal_step_limit_is_discarded(slave3):
 def test_master_rolls_back_and_retries_with_smaller_steps(slave3):
     """A master that saves the FMU state before each doStep and, on fmi3Discard, restores it
     and retries with a quarter of the step (the paper's plain method, solver.subdivide =
-    false, diverges on a sudden full excitation at 10 ms steps); replaying its accepted
-    steps on a fresh instance gives exactly its result."""
+    false, with solver.h = 20 ms diverges on a sudden full excitation at 20 ms steps; at the
+    default 9 ms it does not, on this hand); replaying its accepted steps on a fresh instance
+    gives exactly its result."""
+    h0 = 0.02
     def run(s, plan=None, t_end=0.3):
-        s.initialize(**{"solver.subdivide": False})
+        s.initialize(**{"solver.subdivide": False, "solver.h": h0})
         n = int(s.var["excitation"].dimensions[0].start)
-        t, H, accepted, discards = 0.0, 0.01, [], 0
+        t, H, accepted, discards = 0.0, h0, [], 0
         steps = iter(plan) if plan is not None else None
         while t < t_end - 1e-12:
             s.set_excitation([1.0 if t >= 0.05 else 0.0] * n)
@@ -508,7 +510,7 @@ def test_master_rolls_back_and_retries_with_smaller_steps(slave3):
         return s.get_outputs(), accepted, discards
 
     out, accepted, discards = run(slave3())
-    assert discards >= 1 and min(accepted) < 0.01
+    assert discards >= 1 and min(accepted) < h0
     replay, _, _ = run(slave3(), plan=accepted)
     assert replay == out
 
@@ -675,7 +677,10 @@ def test_release_fmu3_holds_every_platform_tuple_with_the_fmi3_exports(release_f
 def test_zig_built_x86_64_linux_binary_gives_the_native_results(release_fmu3, fmu3):
     a = simulate_fmu_paper_test(release_fmu3, t_end=1.5, fmi_type="CoSimulation")
     b = simulate_fmu_paper_test(fmu3, t_end=1.5, fmi_type="CoSimulation")
-    assert a.dtype == b.dtype and len(a) == len(b) > 300
+    from handsim.core import codegen
+    from handsim.model.file import read_model_file
+    h = codegen.solver_step(read_model_file("hand24")[0])       # the default solver.h: one row a step
+    assert a.dtype == b.dtype and len(a) == len(b) > 0.9 * 1.5 / h
     for name in a.dtype.names:
         assert np.array_equal(a[name], b[name]), name
 

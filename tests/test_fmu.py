@@ -772,16 +772,19 @@ def test_diverged_step_is_discarded_into_step_failed(slave_factory, hand_model):
     assert s.call("fmi2Reset", c) == OK
 
 
+H0 = 0.02       # s: the master's first step, also the FMU's solver.h, so a step is one plain step
+
+
 def test_master_rolls_back_and_retries_with_smaller_steps(slave_factory, hand_model):
     """A co-simulation master with rollback: it saves the FMU state before each doStep and,
     on fmi2Discard, restores it and retries with a quarter of the step. With the paper's
-    plain method (solver.subdivide = false) a sudden full excitation diverges at 10 ms
-    communication steps; the master gets through, and replaying its accepted steps on a fresh
+    plain method (solver.subdivide = false) and solver.h = 20 ms a sudden full excitation
+    diverges at 20 ms communication steps (at the default 9 ms it does not, on this hand); the master gets through, and replaying its accepted steps on a fresh
     instance gives exactly its result (the rollback lost nothing and left nothing behind)."""
     def run(s, plan=None, t_end=0.3):
-        s.initialize(**{"solver.subdivide": False})
+        s.initialize(**{"solver.subdivide": False, "solver.h": H0})
         exc = [s.vr[f"excitation.{n}"] for n in hand_model.muscle_names]
-        t, H, accepted, discards = 0.0, 0.01, [], 0
+        t, H, accepted, discards = 0.0, H0, [], 0
         steps = iter(plan) if plan is not None else None
         while t < t_end - 1e-12:
             s.fmu.setReal(exc, [1.0 if t >= 0.05 else 0.0] * len(exc))
@@ -805,7 +808,7 @@ def test_master_rolls_back_and_retries_with_smaller_steps(slave_factory, hand_mo
         return s.get_outputs(), accepted, discards
 
     out, accepted, discards = run(slave_factory())
-    assert discards >= 1 and min(accepted) < 0.01
+    assert discards >= 1 and min(accepted) < H0
     replay, _, _ = run(slave_factory(), plan=accepted)
     assert replay == out
 

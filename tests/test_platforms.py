@@ -164,7 +164,10 @@ def test_glibc_2_17_build_gives_the_native_builds_results(release_fmu, hand_fmu)
     running on this machine's glibc) and the native gcc build agree bit for bit."""
     a = fmu_driver.simulate_fmu_paper_test(release_fmu)
     b = fmu_driver.simulate_fmu_paper_test(hand_fmu)
-    assert a.dtype == b.dtype and len(a) == len(b) > 600     # 4 s at the default solver.h
+    from handsim.core import codegen
+    from handsim.model.file import read_model_file
+    h = codegen.solver_step(read_model_file("hand24")[0])
+    assert a.dtype == b.dtype and len(a) == len(b) > 0.9 * 4.0 / h     # 4 s at the default solver.h
     for name in a.dtype.names:
         assert np.array_equal(a[name], b[name]), name
 

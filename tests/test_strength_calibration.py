@@ -33,8 +33,8 @@ def test_sigmas_outside_the_published_range_or_not_increasing_are_refused():
 @pytest.mark.slow
 def test_a_weak_sigma_is_refused_by_the_tendon_calibration_and_the_committed_choice_holds():
     """Below the threshold the derivation cannot calibrate the weakest extensors (named); at the
-    committed chosen sigma every wrist moment lies within Delp et al.'s range, and the table
-    the page shows says so."""
+    committed chosen sigma every wrist moment lies within Delp et al.'s range, the model file
+    (derived at that sigma) gives the same moments, and the table the page shows says so."""
     from handsim.readme_figures import RESULTS_DIR
     committed = json.loads((RESULTS_DIR / "strength_calibration.json").read_text())
     chosen = committed["interval"]["chosen"]
@@ -44,5 +44,6 @@ def test_a_weak_sigma_is_refused_by_the_tendon_calibration_and_the_committed_cho
     assert not weak["feasible"] and "tendon slack" in weak["refused"] and weak["refused"].startswith(("EDC", "EDM"))
     assert ok["feasible"] and all(ok["within"].values()), ok
     assert ok["wrist"] == pytest.approx(next(r for r in committed["rows"] if r["sigma"] == chosen)["wrist"], abs=1e-6)
-    assert not all(res["current"]["within"].values())          # the model file's F_max: too strong
+    assert all(res["current"]["within"].values())              # the model file: derived at the choice
+    assert res["current"]["wrist"] == pytest.approx(ok["wrist"], abs=1e-6)
     assert f"nearest its middle: {chosen:g} N/cm2" in sc.table(committed)

@@ -19,15 +19,16 @@ muscle's tendon is made shorter) and fit the joint curves again to the new relax
   30 deg floor of the tendon-slack study).
 
 The chosen sigma is the grid point nearest the interval's midpoint: a calibration with its
-target (all four wrist moments within Delp's ranges), its bound (the published specific
-tensions, 25-100 N/cm2) and its residuals (each moment against Delp's mean) measured at that
-point, not interpolated. The model file is not changed: the study reports what the choice gives.
+target (all four wrist moments within Delp's ranges), its bound (45-100 N/cm2: Holzbaur et
+al.'s own 45 for these PCSAs to the top of the published 25-100 N/cm2) and its residuals (each moment against Delp's mean) measured at that
+point, not interpolated. The derivation takes the chosen sigma from
+handsim/data/sources/calibration_choices.json (tests/test_calibration_choices.py checks the two
+agree); the study's "model file" row is the hand as derived.
 Muscles without a PCSA (hand37's intrinsic muscles) keep their F_max, which the report names.
 """
 from __future__ import annotations
 
 import argparse
-import copy
 import json
 import math
 import sys
@@ -39,8 +40,9 @@ WRIST_TESTS = ("wrist_flexion_all", "wrist_extension_all", "radial_deviation_all
 SIGMA_GRID = tuple(45.0 + 2.5 * k for k in range(23))      # N/cm2: Holzbaur's 45 to the published 100
 
 
-def recalibrated_spec(spec: dict, sigma: float, pcsa: dict) -> dict:
-    """The model spec with F_max = PCSA x sigma (N/cm2) for each muscle with a PCSA, its tendon
+def recalibrated_spec(spec: dict, sigma: float) -> dict:
+    """The model spec with F_max = PCSA x sigma (N/cm2) for each muscle with a PCSA
+    (handsim.derive.specific_tension, from the source F_max), its tendon
     slack lengths calibrated again and its joint curves fitted again, as the derivation does;
     raises handsim.derive.tendon_slack.SlackCalibrationError where a muscle cannot be calibrated."""
     from handsim.derive import specific_tension
@@ -115,7 +117,7 @@ def scan(model_name: str = "hand24", sigmas=SIGMA_GRID, progress: bool = True) -
         it = tqdm(sigmas, desc="strength calibration", unit="sigma")
     for s in it:
         try:
-            new = recalibrated_spec(spec, s, pcsa)
+            new = recalibrated_spec(spec, s)
         except SlackCalibrationError as exc:
             rows.append({"sigma": s, "feasible": False, "refused": str(exc), "within": {}})
             continue
