@@ -68,6 +68,7 @@ def test_the_flexor_tension_is_its_studys_floor_rounded_up(choices):
     assert choices["flexor_resting_tension_N"]["value"] == math.ceil(floor["tension_N"] * 100.0 - 1e-9) / 100.0
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["hand24", "hand37"])
 def test_the_committed_hand_meets_both_targets(name):
     """Measured afresh on the model file: the four all-muscle wrist moments within Delp et
@@ -94,6 +95,7 @@ def test_f_max_is_pcsa_times_sigma_and_uncalibrated_restores_the_source():
         assert b["f_max"] == a["calibrated"]["f_max"]["source_value"] and "calibrated" not in b
 
 
+@pytest.mark.slow
 def test_a_hand_that_misses_its_target_stops_the_derivation():
     """At 100 N/cm2 the wrist is too strong: the record refuses it, naming the moments."""
     spec, _ = read_model_file("hand24")
