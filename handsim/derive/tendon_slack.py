@@ -19,7 +19,7 @@ passive force to a relative 1e-13 in slack length, so every machine gets the sam
   (wrist neutral) are small flexion moments at full extension (MCP 0.029, PIP 0.015 N m) and
   cross zero at MCP 13 and PIP 7 deg, so the relaxed flexors are just taut when the finger is
   straight; made taut at a flexed posture instead (Su et al.'s, below), the model's relaxed
-  muscles alone exceed Kamper's moments at the MCP and PIP by 0.26-0.36 N m RMS
+  muscles alone exceed Kamper's moments at the MCP and PIP by 0.14-0.23 N m RMS
   (``handsim tendon-slack`` shows both).
 - Extrinsic finger and thumb extensors and APL (EDC, EIP, EDM, EPL, EPB, APL): 0.98 N (0.1 kgf,
   the lowest value Schuind et al. measured in the flexors during passive wrist motion) at the

@@ -32,6 +32,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -262,7 +263,9 @@ def wrist_moment(model: Model, dof: str, sign: int, muscles=None, q=None) -> tup
     for m in active:
         i = model.muscle_names.index(m)
         F[i] = f1[i]
-    return float(sign * arm @ F), active
+    # an exactly rounded sum, not BLAS's dot: the model file records this moment (its
+    # 'calibration' block), and a dot's last bits follow the machine's OpenBLAS kernel
+    return float(sign * math.fsum(arm * F)), active
 
 
 def _tangents(n):

@@ -36,7 +36,7 @@ from pathlib import Path
 
 from handsim.atomic_file import write_text
 
-WRIST_TESTS = ("wrist_flexion_all", "wrist_extension_all", "radial_deviation_all", "ulnar_deviation_all")
+from handsim.derive.calibration_record import WRIST_TESTS      # the four all-muscle wrist moments
 SIGMA_GRID = tuple(45.0 + 2.5 * k for k in range(23))      # N/cm2: Holzbaur's 45 to the published 100
 
 
