@@ -41,6 +41,7 @@ SECTIONS = ("paper-table", "paper-findings", "intrinsic-answer", "performance-ta
             "passive-joints-table", "tendon-slack-table", "embedded-table", "specific-tension-table",
             "operator-calibration-table", "operator-completion-table", "operator-one-motion-table",
             "operator-targets-table", "operator-findings", "operator-check", "operator-study-notes",
+            "operator-postures-note", "operator-success-summary",
             "strength-calibration-table")
 # each page (relative to the repository) and the generated sections it carries; every section is on
 # at least one page, and a section may be on several (the front page and its topic's page)
@@ -54,7 +55,7 @@ PAGES = {"README.md": ("paper-table", "paper-findings", "performance-table", "em
          "docs/model.md": ("joint-curves-table", "specific-tension-table", "strength-calibration-table"),
          "docs/operator.md": ("operator-calibration-table", "operator-check", "operator-completion-table",
                               "operator-one-motion-table", "operator-targets-table", "operator-findings",
-                              "operator-study-notes")}
+                              "operator-study-notes", "operator-postures-note", "operator-success-summary")}
 class FiguresError(Exception):
     """A result file is missing or malformed, or a page lacks a generated section (or has a stray one)."""
 
@@ -246,7 +247,9 @@ def opensim_figures(res: dict) -> dict:
             "rms_vs_handsim_deg")
     return {"model": res["model"], "duration_s": res["duration_s"], "cap_s": res["cap_s"], "quick": res["quick"],
             "handsim": {k: res["handsim"][k] for k in ("h", "cpu_per_sim_s", "real_time_factor")},
-            "opensim": {label: {k: r.get(k) for k in keep} for label, r in res["opensim"].items()}}
+            "opensim": {label: {k: r.get(k) for k in keep} for label, r in res["opensim"].items()},
+            "opensim_muscle": res["opensim_muscle"], "relaxed_forces": res["relaxed_forces"],
+            "isometric_ratio": res["isometric_full_activation"]["force_ratio_opensim_over_handsim"]}
 
 
 def opensim_table(o: dict) -> list[str]:
@@ -262,7 +265,21 @@ def opensim_table(o: dict) -> list[str]:
                    "RMS vs handsim (deg)"], rows) + ["", f"Model {o['model']}, the paper's test over "
                                                          f"{o['duration_s']:g} s, each OpenSim run capped at "
                                                          f"{o['cap_s']:g} s of wall time"
-                                                         + (" (`--quick`)" if o["quick"] else "") + "."]
+                                                         + (" (`--quick`)" if o["quick"] else "") + "."] + opensim_muscles(o)
+
+
+def opensim_muscles(o: dict) -> list[str]:
+    """How the exported muscles' forces compare with handsim's, relaxed and fully active."""
+    rx, iso = o["relaxed_forces"], o["isometric_ratio"]
+    rd = rx["taut"]["relative_difference"]
+    return ["", f"Muscles {o['opensim_muscle']}. Relaxed (activation {rx['activation_opensim']:g}, fibres balanced) "
+                f"over {rx['postures']}: the largest force difference is {rx['max_abs_difference_N']:.3f} N (handsim's "
+                f"forces up to {rx['handsim_max_N']:.3g} N); above {rx['taut']['above_N']:g} N ({rx['taut']['count']} "
+                f"muscle-postures) OpenSim's force is handsim's {rd['median']:+.1%} (median; 5-95 % "
+                f"{rd['p5']:+.1%} to {rd['p95']:+.1%}, range {rd['min']:+.1%} to {rd['max']:+.1%}); where handsim's "
+                f"muscles are slack OpenSim's carry at most {rx['slack']['opensim_max_N']:.3f} N. Fully active at the "
+                f"passive start, OpenSim / handsim force ratio {iso['min']:.3f} to {iso['max']:.3f} "
+                f"(median {iso['median']:.3f})."]
 
 
 def sensitivity_bench_figures(res: dict) -> dict:
@@ -402,7 +419,17 @@ BUILDERS = {
     "operator-findings": lambda f: _operator("variant_findings", f),
     "operator-check": lambda f: _operator("calibration_notes", f, paper=f["paper"]),
     "operator-study-notes": lambda f: _operator("study_notes", f),
+    "operator-postures-note": lambda f: _operator("postures_note", f),
+    "operator-success-summary": lambda f: _operator("success_summary", f, strength_ratio=_source_strength_ratio()),
 }
+
+
+def _source_strength_ratio() -> tuple[float, float]:
+    """hand24's source F_max over its calibrated F_max (handsim.derive.specific_tension), min and max."""
+    from handsim.model import read_model_file
+    spec, _ = read_model_file("hand24")
+    r = [m["calibrated"]["f_max"]["source_value"] / m["f_max"] for m in spec["muscles"] if "f_max" in m.get("calibrated", {})]
+    return min(r), max(r)
 
 
 def _operator(table: str, figures: dict, **kw) -> str:

@@ -644,48 +644,6 @@ def test_excitation_array_sets_each_muscle_in_order(slave3, hand_model):
 
 
 # ---------------------------------------------------------------------------------
-# every platform (zig), in FMI 3.0's platform-tuple folders
-# ---------------------------------------------------------------------------------
-
-@pytest.fixture(scope="module")
-def release_fmu3(tmp_path_factory) -> Path:
-    """hand24's FMI 3.0 FMU for every platform, built through the command line."""
-    out = tmp_path_factory.mktemp("release3") / "HandSim-fmi3.fmu"
-    proc = subprocess.run([sys.executable, str(REPO / "build_fmu.py"), "--fmi", "3", "--platforms", "all",
-                           "--model", model_source("hand24"), "--output", str(out)], capture_output=True, text=True, cwd=REPO)
-    assert proc.returncode == 0, proc.stderr
-    return out
-
-
-@pytest.mark.slow
-def test_release_fmu3_holds_every_platform_tuple_with_the_fmi3_exports(release_fmu3):
-    want = {"x86_64-linux": ("elf", "x86_64"), "x86_64-windows": ("pe", "x86_64"),
-            "x86_64-darwin": ("macho", "x86_64"), "aarch64-darwin": ("macho", "aarch64"),
-            "aarch64-linux": ("elf", "aarch64"), "aarch32-linux": ("elf", "arm")}
-    reports = fmu_binaries.check_fmu(release_fmu3)
-    assert {r.name.split("/")[1]: (r.header.format, r.header.machine) for r in reports} == want
-    for r in reports:
-        assert r.ok and not r.missing and not r.extra, r.line()
-        if r.header.format == "elf":
-            assert r.glibc is not None and r.glibc <= (2, 17), r.line()
-        if r.header.format == "macho":
-            assert r.macos is not None and r.macos <= (11, 0, 0), r.line()
-    assert validate_fmu(str(release_fmu3)) == []
-
-
-@pytest.mark.slow
-def test_zig_built_x86_64_linux_binary_gives_the_native_results(release_fmu3, fmu3):
-    a = simulate_fmu_paper_test(release_fmu3, t_end=1.5, fmi_type="CoSimulation")
-    b = simulate_fmu_paper_test(fmu3, t_end=1.5, fmi_type="CoSimulation")
-    from handsim.core import codegen
-    from handsim.model.file import read_model_file
-    h = codegen.solver_step(read_model_file("hand24")[0])       # the default solver.h: one row a step
-    assert a.dtype == b.dtype and len(a) == len(b) > 0.9 * 1.5 / h
-    for name in a.dtype.names:
-        assert np.array_equal(a[name], b[name]), name
-
-
-# ---------------------------------------------------------------------------------
 # the state machine against a model of it
 # ---------------------------------------------------------------------------------
 

@@ -245,8 +245,12 @@ def test_masses_ranges_and_names(hand_spec, loaded):
     assert m.getCoordinateSet().getSize() == len(spec["dofs"])
 
 
-def test_muscle_parameters_follow_the_model_file(hand_spec, tmp_path):
-    """Per-muscle fields (v_max, t_act, t_deact, pee_slack) win over muscle_constants."""
+@pytest.mark.parametrize("muscle_model", opensim_export.MUSCLE_MODELS)
+def test_muscle_parameters_follow_the_model_file(hand_spec, tmp_path, muscle_model):
+    """Per-muscle fields (v_max, t_act, t_deact, pee_slack) win over muscle_constants; each
+    muscle model gets its own curves (Millard's fitted ones, DGF's parameters)."""
+    from handsim.opensim import curves
+
     spec, _ = hand_spec
     spec = json.loads(json.dumps(spec))
     mc = spec["muscle_constants"]
@@ -254,20 +258,122 @@ def test_muscle_parameters_follow_the_model_file(hand_spec, tmp_path):
     mu0.update({"v_max": 7.5, "t_act": 0.02, "t_deact": 0.07, "pee_slack": 1.1})
     path = tmp_path / "edited.json"
     path.write_text(json.dumps(spec))
-    m = osim.Model(str(export(path, tmp_path / "out", with_geometry=False)))
+    m = osim.Model(str(export(path, tmp_path / "out", with_geometry=False, muscle_model=muscle_model)))
+    cls = getattr(osim, opensim_export.OPENSIM_MUSCLE_CLASS[muscle_model])
     for mu in spec["muscles"][:3]:
-        d = osim.DeGrooteFregly2016Muscle.safeDownCast(m.getMuscles().get(mu["name"]))
+        d = cls.safeDownCast(m.getMuscles().get(mu["name"]))
+        assert d is not None, f"{mu['name']} is not a {cls.__name__}"
+        v_max = mu.get("v_max", mc["v_max"])
+        pee = mu.get("pee_slack", mc["PEE_slack"])
         assert d.get_max_isometric_force() == mu["f_max"]
         assert d.get_optimal_fiber_length() == mu["l_ceopt"]
         assert d.get_tendon_slack_length() == mu["l_slack"]
         assert d.get_pennation_angle_at_optimal() == mu.get("pennation_opt", 0.0)
-        assert d.get_max_contraction_velocity() == mu.get("v_max", mc["v_max"])
+        assert d.get_max_contraction_velocity() == v_max
         assert d.get_activation_time_constant() == mu.get("t_act", mc["T_act"])
         assert d.get_deactivation_time_constant() == mu.get("t_deact", mc["T_deact"])
-        assert d.get_tendon_strain_at_one_norm_force() == mc["u_max"]
-        assert d.get_passive_fiber_strain_at_one_norm_force() == pytest.approx(
-            mu.get("pee_slack", mc["PEE_slack"]) - 1 + mc["W"] / math.sqrt(mc["k_rel"]), rel=1e-15)
+        assert d.get_fiber_damping() == pytest.approx(mc["damping"] * v_max, rel=1e-15)
+        assert d.get_default_activation() == opensim_export.DEFAULT_ACTIVATION[muscle_model]
         assert not d.get_ignore_tendon_compliance()
+        if muscle_model == "degroote":
+            assert d.get_tendon_strain_at_one_norm_force() == mc["u_max"]
+            assert d.get_passive_fiber_strain_at_one_norm_force() == pytest.approx(
+                pee - 1 + mc["W"] / math.sqrt(mc["k_rel"]), rel=1e-15)
+            continue
+        fibre = d.get_FiberForceLengthCurve()
+        assert fibre.get_strain_at_zero_force() == pytest.approx(pee - 1.0, abs=1e-15)
+        assert fibre.get_strain_at_one_norm_force() == pytest.approx(curves.passive_fibre(mc["W"], mc["k_rel"], pee)[1],
+                                                                     abs=1e-15)
+        t = d.get_TendonForceLengthCurve()
+        want = curves.tendon(mc["u_max"]).params
+        assert [t.get_strain_at_one_norm_force(), t.get_stiffness_at_one_norm_force()] == pytest.approx(list(want[:2]), rel=1e-12)
+        fv = d.get_ForceVelocityCurve()
+        assert fv.get_isometric_slope() == pytest.approx(1 + 1 / mc["A"], rel=1e-15)
+        assert d.get_minimum_activation() == 0.0
+
+
+def test_unknown_muscle_model_is_refused(hand_spec, tmp_path):
+    with pytest.raises(ExportError, match="muscle model 'hill' is not one of millard, degroote"):
+        export(hand_spec[1], tmp_path / "out", with_geometry=False, muscle_model="hill")
+    assert not (tmp_path / "out").exists()
+
+
+def _relaxed_forces(loaded, model, q, activation: float) -> tuple[np.ndarray, np.ndarray]:
+    """Tendon forces (N) at posture q, at rest with every activation `activation` (OpenSim)
+    or 0 (handsim), fibres balanced: (OpenSim, handsim)."""
+    loaded.forces_on(set(model.muscle_names))
+    st = loaded.state
+    for c, v in zip(loaded.coords, q):
+        c.setValue(st, float(v), False)
+        c.setSpeedValue(st, 0.0)
+    muscles = [loaded.model.getMuscles().get(n) for n in model.muscle_names]
+    for m in muscles:
+        m.setActivation(st, activation)
+    loaded.model.equilibrateMuscles(st)
+    loaded.model.realizeDynamics(st)
+    return (np.array([m.getTendonForce(st) for m in muscles]),
+            model.muscle_outputs(model.rest_state(q))[1])
+
+
+RELAXED_REL, RELAXED_ABS_N = 0.2, 0.03       # the export's relaxed-force tolerance
+
+
+def _relaxed_postures(model, n=10, seed=24):
+    rng = np.random.default_rng(seed)
+    lo, hi = model.q_range[:, 0], model.q_range[:, 1]
+    return [model.passive_start()[: model.nq], model.q_pep] + [rng.uniform(lo, hi) for _ in range(n)]
+
+
+def test_relaxed_muscle_forces_match_handsims(hand_model, loaded):
+    """Relaxed (a = 0, at rest, fibres balanced), every muscle's force in the exported model
+    (Millard, fitted curves) is handsim's within 20 % + 0.03 N: at the passive start, at
+    q_pep and at random postures across the joints' ranges (forces up to 0.45 F_max there);
+    slack in OpenSim where slack in handsim."""
+    _check_relaxed(hand_model, loaded)
+
+
+@pytest.mark.slow
+def test_relaxed_forces_of_hand37_match(tmp_path):
+    """The same for hand37, whose 13 intrinsic muscles have their own pennation, PEE_slack
+    and tendon-to-fibre ratios."""
+    from handsim.model import read_model_file
+
+    spec, path = read_model_file("hand37")
+    _check_relaxed(handsim.Model(spec, path), Loaded(export(path, tmp_path / "h37", with_geometry=False), spec))
+
+
+def _check_relaxed(hand_model, loaded):
+    rel = []
+    for q in _relaxed_postures(hand_model):
+        f_os, f_hs = _relaxed_forces(loaded, hand_model, q, 0.0)
+        excess = np.abs(f_os - f_hs) - (RELAXED_REL * f_hs + RELAXED_ABS_N)
+        assert excess.max() <= 0.0, (f"{hand_model.muscle_names[int(np.argmax(excess))]}: OpenSim "
+                                     f"{f_os[np.argmax(excess)]:.4g} N, handsim {f_hs[np.argmax(excess)]:.4g} N")
+        taut = f_hs > 0.1
+        rel.extend(((f_os - f_hs)[taut] / f_hs[taut]).tolist())
+    assert len(rel) > 100                        # the postures stretch many muscles
+    assert abs(float(np.median(rel))) < 0.05     # no bias beyond the curves' fits
+
+
+@pytest.mark.slow
+def test_degroote_relaxed_forces_do_not_match(hand_model, hand_spec, tmp_path):
+    """The same check fails for DeGrooteFregly2016Muscle, whose passive fibre pulls below
+    PEE_slack: why Millard's muscle is the default."""
+    lo = Loaded(export(hand_spec[1], tmp_path / "dgf", with_geometry=False, muscle_model="degroote"), hand_spec[0])
+    q = hand_model.passive_start()[: hand_model.nq]
+    f_os, f_hs = _relaxed_forces(lo, hand_model, q, opensim_export.DEFAULT_ACTIVATION["degroote"])
+    assert (np.abs(f_os - f_hs) - (RELAXED_REL * f_hs + RELAXED_ABS_N)).max() > 0.5
+
+
+def test_isometric_forces_match_handsims(hand_model, loaded):
+    """At full activation at the passive start, every muscle's isometric force is handsim's
+    within 5 % (the active force-length and tendon fits)."""
+    q = hand_model.passive_start()[: hand_model.nq]
+    f_os, _ = _relaxed_forces(loaded, hand_model, q, 1.0)
+    s = hand_model.balance_muscles(q, np.ones(hand_model.nmus))
+    x = np.concatenate([q, np.zeros(hand_model.nq), s, np.ones(hand_model.nmus)])
+    f_hs = hand_model.muscle_outputs(x)[1]
+    assert np.abs(f_os / f_hs - 1).max() < 0.05
 
 
 def test_synthetic_trees(tmp_path):
@@ -396,9 +502,13 @@ def test_peer_benchmark_quick(tmp_path, capsys):
     best = runs[r["most_favourable"]]
     assert best["completed"] and best["rms_vs_handsim_deg"] > 0
     iso = r["isometric_full_activation"]["force_ratio_opensim_over_handsim"]
-    assert 0.3 < iso["min"] <= iso["median"] <= iso["max"] < 3
+    assert 0.9 < iso["min"] <= iso["median"] <= iso["max"] < 1.1
     rest = r["rest_forces_N"]
     assert rest["opensim"]["min"] <= rest["opensim"]["max"] and rest["handsim"]["min"] <= rest["handsim"]["max"]
+    assert rest["opensim"]["activation"] == 0.0 and rest["max_abs_difference"] < 0.1
+    rx = r["relaxed_forces"]
+    assert rx["taut"]["count"] > 50 and abs(rx["taut"]["relative_difference"]["median"]) < 0.05
+    assert "relaxed muscle forces over" in text
     # the paper report's section 7 (python -m handsim.paper --opensim) from the same figures
     from handsim.paper import report
     section = report.opensim_section({"opensim_peer": r})

@@ -1,5 +1,6 @@
 """Binaries for every platform, cross-compiled here by zig (build_fmu.py --platforms), the
-universal darwin64 dylib among them (its slices; handsim.fmu.macho is tests/test_macho.py's).
+universal darwin64 dylib among them (its slices; handsim.fmu.macho is tests/test_macho.py's),
+for the FMI 2.0 FMU and the FMI 3.0 one.
 
 Slow on a fresh machine: zig builds each target's C library the first time (minutes,
 cached afterwards), so the release FMU is built once for the module."""
@@ -12,7 +13,6 @@ import zipfile
 from pathlib import Path
 from unittest import mock
 
-import fmpy
 import numpy as np
 import pytest
 from fmpy.validation import validate_fmu
@@ -25,6 +25,8 @@ from handsim.fmu import macho
 from handsim.fmu import package as fmu_package
 from handsim.fmu import platforms
 from handsim.model import read_model_file
+
+from helpers import TEST_MODEL, shared_fmu
 
 REPO = Path(__file__).resolve().parent.parent
 LIPO = next((shutil.which(n) for n in ("llvm-lipo", *(f"llvm-lipo-{v}" for v in range(30, 9, -1)))
@@ -252,3 +254,50 @@ def test_checker_refuses_a_binary_in_the_wrong_folder(hand_fmu, tmp_path):
     assert fmu_binaries.main([str(hand_fmu)]) == 0
     with pytest.raises(fmu_binaries.BinaryFormatError, match="not an ELF, PE or 64-bit Mach-O"):
         fmu_binaries.read_header(b"#!/bin/sh\n")
+
+
+# ---------------------------------------------------------------------------------
+# every platform (zig), in FMI 3.0's platform-tuple folders
+# ---------------------------------------------------------------------------------
+
+# In this module beside the FMI 2.0 release build, so that both run on one test worker, one after the
+# other: the second finds every target's C library in zig's cache (side by side on two workers,
+# each built them all, 150 s apiece).
+@pytest.fixture(scope="module")
+def release_fmu3(tmp_path_factory, release_fmu) -> Path:
+    """hand24's FMI 3.0 FMU for every platform, built through the command line (after the
+    FMI 2.0 one)."""
+    out = tmp_path_factory.mktemp("release3") / "HandSim-fmi3.fmu"
+    proc = subprocess.run([sys.executable, str(REPO / "build_fmu.py"), "--fmi", "3", "--platforms", "all",
+                           "--model", str(TEST_MODEL), "--output", str(out)], capture_output=True, text=True, cwd=REPO)
+    assert proc.returncode == 0, proc.stderr
+    return out
+
+
+@pytest.mark.slow
+def test_release_fmu3_holds_every_platform_tuple_with_the_fmi3_exports(release_fmu3):
+    want = {"x86_64-linux": ("elf", "x86_64"), "x86_64-windows": ("pe", "x86_64"),
+            "x86_64-darwin": ("macho", "x86_64"), "aarch64-darwin": ("macho", "aarch64"),
+            "aarch64-linux": ("elf", "aarch64"), "aarch32-linux": ("elf", "arm")}
+    reports = fmu_binaries.check_fmu(release_fmu3)
+    assert {r.name.split("/")[1]: (r.header.format, r.header.machine) for r in reports} == want
+    for r in reports:
+        assert r.ok and not r.missing and not r.extra, r.line()
+        if r.header.format == "elf":
+            assert r.glibc is not None and r.glibc <= (2, 17), r.line()
+        if r.header.format == "macho":
+            assert r.macos is not None and r.macos <= (11, 0, 0), r.line()
+    assert validate_fmu(str(release_fmu3)) == []
+
+
+@pytest.mark.slow
+def test_zig_built_x86_64_linux_binary_gives_the_native_results(release_fmu3, tmp_path_factory):
+    a = fmu_driver.simulate_fmu_paper_test(release_fmu3, t_end=1.5, fmi_type="CoSimulation")
+    b = fmu_driver.simulate_fmu_paper_test(shared_fmu(tmp_path_factory, TEST_MODEL, fmi=3), t_end=1.5,
+                                           fmi_type="CoSimulation")
+    from handsim.core import codegen
+    from handsim.model.file import read_model_file
+    h = codegen.solver_step(read_model_file("hand24")[0])       # the default solver.h: one row a step
+    assert a.dtype == b.dtype and len(a) == len(b) > 0.9 * 1.5 / h
+    for name in a.dtype.names:
+        assert np.array_equal(a[name], b[name]), name

@@ -2,7 +2,8 @@
 
 ``python -m handsim.bench.opensim`` builds the OpenSim model of the hand from the model file
 (handsim.opensim.export: the same skeleton, eq-5 paths and eq-2 passive moments, proven
-equal to 1e-9 by tests/test_opensim.py; DeGrooteFregly2016Muscle for the muscles), drives
+equal to 1e-9 by tests/test_opensim.py; its muscles Millard2012EquilibriumMuscle with curves
+fitted to handsim's, or DeGrooteFregly2016Muscle with --muscle degroote), drives
 every muscle with the paper's test (ramp 0 -> 1 over 0.2 s, hold to 1 s, then 0; 4 s) and
 integrates it with OpenSim's Manager under several integrator settings, each capped in
 wall time, then steps handsim's core through the same test in the same process. It prints,
@@ -29,7 +30,8 @@ import numpy as np
 from handsim.paths import BUILD_DIR
 from handsim.excitation import PaperTest
 from handsim.model import Model, ModelFileError, read_model_file
-from handsim.opensim.export import DEFAULT_ACTIVATION, ExportError, build_model
+from handsim.opensim.export import (DEFAULT_ACTIVATION, DEFAULT_MUSCLE_MODEL, MUSCLE_MODELS, OPENSIM_MUSCLE_CLASS,
+                                    ExportError, build_model)
 from handsim.motion_files import write_mot
 from handsim.opensim.support import OpenSimMissing, require_opensim
 from handsim.atomic_file import save_figure, write_text
@@ -40,6 +42,7 @@ QUICK_DURATION, QUICK_CAP_S = 0.24, 10.0   # past the end of the ramp
 HANDSIM_H = 2.5e-3            # the core's step here: 4 s and the 10 ms grid are whole numbers of steps
 HANDSIM_FINE_H = 2.5e-4       # its own step error is measured against this
 GRID = 0.01                   # output interval (a whole number of handsim steps)
+DIVERGED_RAD = 2 * np.pi      # a joint angle beyond a full turn: the integration diverged
 DROP_WIDTH = 1e-6             # the excitation's drop at 1 s, as a ramp this short
 EXCITATION_FLOOR = 0.01      # what keeps DGF's explicit fibre velocity finite (a never reaches 0)
 
@@ -49,7 +52,7 @@ class Setting(NamedTuple):
     method: str                 # Manager integrator
     accuracy: float | None      # None: the Manager's default, left unset
     floor: float = 0.0          # excitations max(u, floor), for OpenSim and handsim alike
-    rigid_tendon: bool = False  # DGF with ignore_tendon_compliance (no fibre state)
+    rigid_tendon: bool = False  # the muscles with ignore_tendon_compliance (no fibre state)
 
     @property
     def variant(self) -> tuple[float, bool]:
@@ -82,13 +85,15 @@ def _paper_test_function(osim, test: PaperTest, duration: float, floor: float = 
 class OpenSimHand:
     """The exported hand with the paper's test as prescribed controls, ready to integrate."""
 
-    def __init__(self, spec: dict, duration: float, floor: float = 0.0, rigid_tendon: bool = False):
+    def __init__(self, spec: dict, duration: float, floor: float = 0.0, rigid_tendon: bool = False,
+                 muscle_model: str = DEFAULT_MUSCLE_MODEL, q0=None):
         osim = self.osim = require_opensim()
         osim.Logger.setLevelString("error")
-        self.spec, self.duration = spec, duration
+        self.spec, self.duration, self.muscle_model = spec, duration, muscle_model
+        self.rest_activation = DEFAULT_ACTIVATION[muscle_model]
         # the model as written to an .osim and read back: what users load
         with tempfile.TemporaryDirectory(prefix="handsim-osim-") as tmp:
-            built = build_model(spec, with_geometry=False)
+            built = build_model(spec, with_geometry=False, muscle_model=muscle_model)
             built.finalizeConnections()
             file = str(Path(tmp) / "hand.osim")
             built.printToXML(file)
@@ -96,7 +101,7 @@ class OpenSimHand:
         if rigid_tendon:
             muscles = self.model.updMuscles()
             for i in range(muscles.getSize()):
-                osim.DeGrooteFregly2016Muscle.safeDownCast(muscles.get(i)).set_ignore_tendon_compliance(True)
+                muscles.get(i).set_ignore_tendon_compliance(True)
         pc = osim.PrescribedController()
         pc.setName("paper_test")
         test = PaperTest(1)
@@ -108,26 +113,32 @@ class OpenSimHand:
         self.state = self.model.initSystem()
         cs = self.model.getCoordinateSet()
         self.coords = [cs.get(d["name"]) for d in spec["dofs"]]
+        self.q0 = np.array([float(d["q_pep"]) for d in spec["dofs"]] if q0 is None else q0, float)
         self.muscles = [self.model.getMuscles().get(mu["name"]) for mu in spec["muscles"]]
 
     def start_state(self):
-        """Our passive start: q = q_pep, at rest, (minimum) activations, fibres in equilibrium."""
+        """handsim's passive start (self.q0: the passive equilibrium near q_pep, set by run),
+        at rest, activations at rest (0, or DGF's minimum), fibres in equilibrium."""
         st = self.osim.State(self.state)
         st.setTime(0.0)
-        for c, d in zip(self.coords, self.spec["dofs"]):
-            c.setValue(st, float(d["q_pep"]), False)
+        for c, v in zip(self.coords, self.q0):
+            c.setValue(st, float(v), False)
             c.setSpeedValue(st, 0.0)
         for m in self.muscles:
-            m.setActivation(st, DEFAULT_ACTIVATION)
+            m.setActivation(st, self.rest_activation)
         self.model.equilibrateMuscles(st)
         return st
 
     def q(self, st) -> np.ndarray:
         return np.array([c.getValue(st) for c in self.coords])
 
-    def isometric_forces(self, activation: float) -> np.ndarray:
-        """Tendon forces (N) at the start posture, at rest, fibres in equilibrium at `activation`."""
+    def isometric_forces(self, activation: float, q=None) -> np.ndarray:
+        """Tendon forces (N) at the start posture (or q), at rest, fibres in equilibrium at
+        `activation`."""
         st = self.start_state()
+        if q is not None:
+            for c, v in zip(self.coords, q):
+                c.setValue(st, float(v), False)
         for m in self.muscles:
             m.setActivation(st, activation)
         self.model.equilibrateMuscles(st)
@@ -163,8 +174,10 @@ class OpenSimHand:
                 qs.append(self.q(s))
                 if bar is not None:
                     bar.update(1)
-                if not np.all(np.isfinite(qs[-1])):
-                    out["stopped_by"] = f"non-finite joint angles at {t:g} s"
+                if not np.all(np.isfinite(qs[-1])) or np.abs(qs[-1]).max() > DIVERGED_RAD:
+                    # no joint of a hand turns a full circle: a larger angle is a diverged integration
+                    what = "non-finite" if not np.all(np.isfinite(qs[-1])) else f"beyond {DIVERGED_RAD:.4g} rad"
+                    out["stopped_by"] = f"diverged: joint angles {what} at {t:g} s"
                     times.pop()
                     qs.pop()
                     break
@@ -184,6 +197,32 @@ class OpenSimHand:
                     "real_time_factor": reached / cpu if cpu > 0 else None,
                     "t": times, "q": np.array(qs)})
         return out
+
+
+RELAXED_POSTURES, RELAXED_SEED = 10, 24       # random postures across the ranges, besides q0 and q_pep
+RELAXED_TAUT_N = 0.1                          # relative differences are taken above this handsim force
+
+
+def relaxed_forces(hand: OpenSimHand, model: Model, q0) -> dict:
+    """Every muscle's relaxed force (at rest, fibres balanced; activation 0, DGF its minimum)
+    in both, at the passive start, at q_pep and at random postures across the joints' ranges."""
+    rng = np.random.default_rng(RELAXED_SEED)
+    lo, hi = model.q_range[:, 0], model.q_range[:, 1]
+    postures = [np.asarray(q0, float), model.q_pep] + [rng.uniform(lo, hi) for _ in range(RELAXED_POSTURES)]
+    f_os = np.array([hand.isometric_forces(hand.rest_activation, q) for q in postures])
+    f_hs = np.array([model.muscle_outputs(model.rest_state(q))[1] for q in postures])
+    taut = f_hs > RELAXED_TAUT_N
+    rel = (f_os - f_hs)[taut] / f_hs[taut]
+    slack = f_hs <= RELAXED_TAUT_N
+    return {"postures": f"the passive start, q_pep and {RELAXED_POSTURES} uniform random postures across the ranges "
+                        f"(seed {RELAXED_SEED})",
+            "activation_opensim": hand.rest_activation, "max_abs_difference_N": float(np.abs(f_os - f_hs).max()),
+            "handsim_max_N": float(f_hs.max()),
+            "taut": {"above_N": RELAXED_TAUT_N, "count": int(taut.sum()),
+                     "relative_difference": {"median": float(np.median(rel)), "p5": float(np.percentile(rel, 5)),
+                                             "p95": float(np.percentile(rel, 95)), "min": float(rel.min()),
+                                             "max": float(rel.max())}},
+            "slack": {"count": int(slack.sum()), "opensim_max_N": float(f_os[slack].max()) if slack.any() else 0.0}}
 
 
 def handsim_run(model: Model, duration: float, h: float, repetitions: int = 5, floor: float = 0.0) -> dict:
@@ -219,14 +258,15 @@ def rms_deg(a, b) -> float:
 
 
 def run(model_name: str = "hand24", quick: bool = False, cap_s: float | None = None,
-        settings=SETTINGS, progress: bool = True, log=lambda msg: None) -> dict:
+        settings=SETTINGS, progress: bool = True, log=lambda msg: None,
+        muscle_model: str = DEFAULT_MUSCLE_MODEL) -> dict:
     opensim = require_opensim()          # before any work: a missing OpenSim is a clear message
     spec, path = read_model_file(model_name)
     duration = QUICK_DURATION if quick else PaperTest.duration
     cap = cap_s if cap_s is not None else (QUICK_CAP_S if quick else CAP_S)
     model = Model(spec, path)
     r = {"model": spec["name"], "quick": quick, "duration_s": duration, "cap_s": cap, "grid_s": GRID,
-         "opensim_version": opensim.GetVersion(), "muscle_model": "DeGrooteFregly2016Muscle (compliant tendon, explicit)",
+         "opensim_version": opensim.GetVersion(), "muscle_model": muscle_model, "opensim_muscle": OPENSIM_MUSCLE_CLASS[muscle_model],
          "timing": "process CPU time and wall time; the machine may be shared"}
     log("handsim core")
     hs = handsim_run(model, duration, HANDSIM_H)
@@ -238,23 +278,30 @@ def run(model_name: str = "hand24", quick: bool = False, cap_s: float | None = N
     r["handsim"]["step_error_rms_deg"] = rms_deg(hs_q, fine_q)
     r["handsim"]["step_error_against_h"] = HANDSIM_FINE_H
     log("OpenSim model")
-    hands = {(0.0, False): OpenSimHand(spec, duration)}
-    hand = hands[(0.0, False)]
-    f_os = hand.isometric_forces(1.0)
+    # both start from handsim's passive start: the passive equilibrium near q_pep
     x = model.passive_start()
     q0 = x[: model.nq]
-    # at rest (the start of the test): DGF's passive fibre curve is not zero at L_opt and
-    # its activation cannot be 0; Chadwick's slack muscles carry only the k_lin floor
-    rest_os, rest_hs = hand.isometric_forces(DEFAULT_ACTIVATION), model.muscle_outputs(x)[1]
-    r["rest_forces_N"] = {"posture": "passive start (q_pep), at rest",
-                          "opensim": {"activation": DEFAULT_ACTIVATION, "min": float(rest_os.min()), "max": float(rest_os.max())},
-                          "handsim": {"activation": 0.0, "min": float(rest_hs.min()), "max": float(rest_hs.max())}}
+    hands = {(0.0, False): OpenSimHand(spec, duration, muscle_model=muscle_model, q0=q0)}
+    hand = hands[(0.0, False)]
+    f_os = hand.isometric_forces(1.0)
+    # at rest (the start of the test): Millard's curves are slack where Chadwick's are; DGF's
+    # passive fibre curve is not zero at L_opt and its activation cannot be 0
+    rest_os = hand.isometric_forces(hand.rest_activation)
+    rest_hs = model.muscle_outputs(model.rest_state(q0))[1]
+    diff = rest_os - rest_hs
+    r["rest_forces_N"] = {"posture": "passive start (the passive equilibrium near q_pep), at rest",
+                          "opensim": {"activation": hand.rest_activation, "min": float(rest_os.min()), "max": float(rest_os.max())},
+                          "handsim": {"activation": 0.0, "min": float(rest_hs.min()), "max": float(rest_hs.max())},
+                          "max_abs_difference": float(np.abs(diff).max()),
+                          "per_muscle": {mu["name"]: {"handsim": float(a), "opensim": float(b)}
+                                         for mu, a, b in zip(spec["muscles"], rest_hs, rest_os)}}
+    r["relaxed_forces"] = relaxed_forces(hand, model, q0)
     s1 = model.balance_muscles(q0, np.ones(model.nmus))
     x1 = np.concatenate([q0, np.zeros(model.nq), s1, np.ones(model.nmus)])
     f_hs = model.muscle_outputs(x1)[1]
     ratio = f_os / f_hs
     r["isometric_full_activation"] = {
-        "posture": "passive start (q_pep), at rest, a = 1",
+        "posture": "passive start (the passive equilibrium near q_pep), at rest, a = 1",
         "force_ratio_opensim_over_handsim": {"median": float(np.median(ratio)), "min": float(ratio.min()),
                                               "max": float(ratio.max())},
         "per_muscle_N": {mu["name"]: {"handsim": float(a), "opensim": float(b)}
@@ -263,7 +310,7 @@ def run(model_name: str = "hand24", quick: bool = False, cap_s: float | None = N
     handsim_q = {0.0: hs_q}
     for st in settings:
         if st.variant not in hands:
-            hands[st.variant] = OpenSimHand(spec, duration, st.floor, st.rigid_tendon)
+            hands[st.variant] = OpenSimHand(spec, duration, st.floor, st.rigid_tendon, muscle_model, q0)
         if st.floor not in handsim_q:          # handsim on the same floored excitations
             run_f = handsim_run(model, duration, HANDSIM_H, repetitions=1, floor=st.floor)
             handsim_q[st.floor] = _on_grid(run_f["t"], run_f["q"], grid_t)
@@ -305,7 +352,8 @@ def lines(r: dict) -> list[str]:
     for k, o in r["opensim"].items():
         out.append(f"{'OpenSim ' + k:<30}{'yes' if o['completed'] else 'no':>6}{o['reached_s']:>11.3f}"
                    f"{o['wall_per_sim_s'] or float('nan'):>12.4g}{o['cpu_per_sim_s'] or float('nan'):>11.4g}"
-                   f"{o['real_time_factor'] or float('nan'):>11.4g}{o['rms_vs_handsim_deg']:>13.3f} deg")
+                   f"{o['real_time_factor'] or float('nan'):>11.4g}"
+                   + (f"{o['rms_vs_handsim_deg']:>13.3f} deg" if o["reached_s"] > 0 else f"{'-':>16}"))
         if o["stopped_by"]:
             out.append(f"    stopped at {o['reached_s']:.3f} s: {o['stopped_by']}")
     if "most_favourable" in r:
@@ -317,13 +365,21 @@ def lines(r: dict) -> list[str]:
     iso = r["isometric_full_activation"]["force_ratio_opensim_over_handsim"]
     out.append(f"handsim's own step error (h={h['h'] * 1e3:g} ms vs {h['step_error_against_h'] * 1e3:g} ms): "
                f"{h['step_error_rms_deg']:.3f} deg RMS")
-    out.append(f"muscle models at the start posture, a = 1: OpenSim DGF force / handsim Chadwick force median "
+    out.append(f"muscle models at the start posture, a = 1: OpenSim {r['opensim_muscle']} force / handsim Chadwick force median "
                f"{iso['median']:.3f} (range {iso['min']:.3f}..{iso['max']:.3f}); skeleton, paths and passive "
                f"moments are the same to 1e-9, so beyond the integrators' share the trajectory difference is "
                f"the muscle model")
     rf = r["rest_forces_N"]
     out.append(f"muscle forces at rest at the start: OpenSim {rf['opensim']['min']:.3f}..{rf['opensim']['max']:.3f} N "
-               f"(a = {rf['opensim']['activation']:g}), handsim {rf['handsim']['min']:.3f}..{rf['handsim']['max']:.3f} N (a = 0)")
+               f"(a = {rf['opensim']['activation']:g}), handsim {rf['handsim']['min']:.3f}..{rf['handsim']['max']:.3f} N (a = 0); "
+               f"largest difference {rf['max_abs_difference']:.3f} N")
+    rx = r["relaxed_forces"]
+    rd = rx["taut"]["relative_difference"]
+    out.append(f"relaxed muscle forces over {rx['postures']}: largest difference {rx['max_abs_difference_N']:.3f} N "
+               f"(handsim's largest force {rx['handsim_max_N']:.3g} N); above {rx['taut']['above_N']:g} N "
+               f"({rx['taut']['count']} cases) OpenSim / handsim - 1 median {rd['median']:+.3f}, 5-95 % "
+               f"{rd['p5']:+.3f}..{rd['p95']:+.3f}, range {rd['min']:+.3f}..{rd['max']:+.3f}; where handsim's are "
+               f"slack OpenSim's at most {rx['slack']['opensim_max_N']:.3f} N")
     return out
 
 
@@ -383,6 +439,8 @@ def main(argv=None) -> int:
     labels = [s.label for s in SETTINGS]
     p.add_argument("--settings", default=",".join(labels),
                    help=f"comma-separated OpenSim settings to run (default all: {', '.join(labels)})")
+    p.add_argument("--muscle", choices=MUSCLE_MODELS, default=DEFAULT_MUSCLE_MODEL,
+                   help=f"the exported model's OpenSim muscle (default {DEFAULT_MUSCLE_MODEL})")
     p.add_argument("--quiet", action="store_true", help="no progress bars or messages")
     args = p.parse_args(argv)
     if args.cap is not None and not args.cap > 0:
@@ -394,7 +452,7 @@ def main(argv=None) -> int:
     log = (lambda msg: None) if args.quiet else (lambda msg: print(f"[bench_opensim] {msg}", file=sys.stderr, flush=True))
     try:
         r = run(args.model, args.quick, args.cap, settings=[x for x in SETTINGS if x.label in chosen],
-                progress=not args.quiet, log=log)
+                progress=not args.quiet, log=log, muscle_model=args.muscle)
     except (OpenSimMissing, ModelFileError, ExportError) as exc:
         print(f"bench_opensim: {exc}", file=sys.stderr)
         return 2

@@ -16,10 +16,14 @@ What maps to what:
 - eq 2 (damping, linear spring toward q_pep, quadratic spring k2 outside the range) and the
   joint's measured elastic curve (two exponentials) as one
   ExpressionBasedCoordinateForce per DoF.
-- each muscle: DeGrooteFregly2016Muscle (the closest OpenSim muscle to Chadwick's; the
-  differences are in MUSCLE_MODEL_DIFFERENCES) on a FunctionBasedPath whose length function
-  is our eq-5 polynomial as a MultivariatePolynomialFunction over the muscle's crossed
-  coordinates, and whose moment-arm functions are the polynomials' exact derivatives.
+- each muscle on a FunctionBasedPath whose length function is our eq-5 polynomial as a
+  MultivariatePolynomialFunction over the muscle's crossed coordinates, and whose moment-arm
+  functions are the polynomials' exact derivatives; the muscle itself is one of MUSCLE_MODELS:
+  Millard2012EquilibriumMuscle (the default: its curves are fitted to Chadwick's laws in
+  handsim.opensim.curves; slack below PEE_slack and tendon slack like Chadwick's, and its
+  damped fibre allows handsim's zero activation) or DeGrooteFregly2016Muscle (the muscle of
+  OpenSim Moco; its fixed passive curves pull at rest). What neither can reproduce is in
+  MUSCLE_MODEL_DIFFERENCES.
 - fingertips as markers ``tip_<digit>`` on their distal bodies.
 """
 from __future__ import annotations
@@ -38,35 +42,62 @@ from handsim.model import ModelFileError, read_model_file
 from handsim.opensim.support import OpenSimMissing, require_opensim
 
 GEOMETRY_DIR = "Geometry"
-# DeGrooteFregly2016Muscle refuses a default activation of 0 (handsim's rest state)
-DEFAULT_ACTIVATION = 1e-3
+MUSCLE_MODELS = ("millard", "degroote")
+DEFAULT_MUSCLE_MODEL = "millard"
+OPENSIM_MUSCLE_CLASS = {"millard": "Millard2012EquilibriumMuscle", "degroote": "DeGrooteFregly2016Muscle"}
+# DeGrooteFregly2016Muscle refuses a default activation of 0 (handsim's rest state); Millard's
+# damped fibre (fiber_damping > 0) takes 0
+DEFAULT_ACTIVATION = {"millard": 0.0, "degroote": 1e-3}
 # DGF's activation law blends its activation and deactivation rates by
 # 0.5 + 0.5 tanh(b (e - a)); OpenSim's default b = 0.1 is almost a 50/50 blend. On the paper's
 # test b = 10 brings the activation closest to eq 3 (RMS difference 0.026 against 0.049 at
 # b = 0.1; time to a = 0.5: 0.119 s, ours 0.123 s), computed by integrating both laws.
 ACTIVATION_SMOOTHING = 10.0
 
-# What DeGrooteFregly2016Muscle cannot reproduce of the Chadwick et al. (2014) muscle that
-# handsim uses (DESIGN, eq 4); the export sets every parameter that has a counterpart.
+# What each OpenSim muscle cannot reproduce of the Chadwick et al. (2014) muscle that handsim
+# uses (DESIGN, eq 4); the export sets every parameter that has a counterpart.
+_DAMPING = ("fiber_damping = ce damping * v_max (OpenSim normalises fibre velocity by v_max L_opt, "
+            "Chadwick's 0.001 multiplies ds/dt in L_opt/s).")
 MUSCLE_MODEL_DIFFERENCES = {
-    "force_length": "DGF: a sum of three Gaussian-like curves (De Groote et al. 2016), width scaled by "
-                    "active_force_width_scale (>= 1 in OpenSim); Chadwick: exp(-((L_CE-1)/W)^2), W = 0.56. "
-                    "The export chooses the scale by least squares over L_CE 0.5..1.5 (ACTIVE_FL_FIT): 1.308 for "
-                    "W = 0.56, worst difference 0.077 F_max there (0.41 at OpenSim's default scale 1).",
-    "force_velocity": "DGF: an asinh curve with about 1.8 F_max eccentric plateau; Chadwick: Hill's hyperbola "
-                      "(A = 0.25) concentric and g_max = 1.5 eccentric. Only v_max carries over. DGF's concentric "
-                      "force is higher: 0.745 against 0.643 at -0.1 v_max, 0.545 against 0.444 at -0.2 v_max.",
-    "passive_fibre": "DGF: exponential, 0 only at 0.2 L_opt (0.0043 F_max at 0.8, 0.018 F_max at L_opt), strain "
-                     "at F_max set to PEE_slack - 1 + W/sqrt(k_rel); Chadwick: k_PEE (L_CE - PEE_slack)^2 beyond "
-                     "PEE_slack and nothing below. So DGF's muscles pull at rest where Chadwick's are slack.",
-    "tendon": "DGF: exponential, strain at F_max = u_max (0.04 here, DGF default 0.049); below slack the curve "
-              "turns negative (-0.12 F_max at 2 % below slack), so the fibre equilibrium keeps the tendon taut; "
-              "Chadwick: quadratic k_SEE e^2 with k_SEE = 1/(u_max L_slack)^2 plus a k_lin floor.",
-    "activation": "DGF: tanh-smoothed switch between T_act (0.5 + 1.5 a) and T_deact / (0.5 + 1.5 a) "
-                  "(smoothing ACTIVATION_SMOOTHING); Chadwick (eq 3): (u/T_act + (1-u)/T_deact)(u - a). Both time "
-                  "constants carry over; on the paper's test the activations differ by 0.026 RMS.",
-    "damping": "DGF fiber_damping = ce damping * v_max (DGF normalises fibre velocity by v_max L_opt, "
-               "Chadwick's 0.001 multiplies ds/dt in L_opt/s).",
+    "millard": {
+        "curves": "each of the four curves is quintic Bezier segments from a few shape parameters (Millard et al. "
+                  "2013), fitted to Chadwick's law in handsim.opensim.curves (each fit's worst residual is in its "
+                  "Fit.residual): active force-length within 0.04 F_max over 0.5..1.5 L_opt, force-velocity within "
+                  "0.03 F_max (its slopes at 0 and +-v_max and its eccentric force at v_max exact), tendon strain "
+                  "within 0.05 u_max at every force from 0.002 to 1 F_max, the parallel element within 10 % "
+                  "(+ 0.001 F_max) up to 0.2 F_max.",
+        "relaxed_forces": "both elements are slack below their slack lengths, as Chadwick's; a relaxed muscle's force "
+                          "(fibre and tendon in series) differs from handsim's by the two fits' errors, amplified by "
+                          "L_slack/L_opt at small forces: tests/test_opensim.py measures it at rest and at random "
+                          "postures.",
+        "activation": "Millard's first-order law with time constants T_act (0.5 + 1.5 a) rising and "
+                      "T_deact / (0.5 + 1.5 a) falling; Chadwick (eq 3): (u/T_act + (1-u)/T_deact)(u - a). Both "
+                      "time constants carry over.",
+        "pennation": "both keep the fibre's thickness constant; Millard limits pennation to acos(0.1) (84 deg).",
+        "floors": "handsim's tendon has a one-sided softplus floor (k_lin = 10 N/m) and its fibre a k_lin linear "
+                  "term: forces under 0.01 N that Millard's curves do not have.",
+        "damping": _DAMPING,
+    },
+    "degroote": {
+        "force_length": "DGF: a sum of three Gaussian-like curves (De Groote et al. 2016), width scaled by "
+                        "active_force_width_scale (>= 1 in OpenSim); Chadwick: exp(-((L_CE-1)/W)^2), W = 0.56. "
+                        "The export chooses the scale by least squares over L_CE 0.5..1.5 (ACTIVE_FL_FIT): 1.308 for "
+                        "W = 0.56, worst difference 0.077 F_max there (0.41 at OpenSim's default scale 1).",
+        "force_velocity": "DGF: an asinh curve with about 1.8 F_max eccentric plateau; Chadwick: Hill's hyperbola "
+                          "(A = 0.25) concentric and g_max = 1.5 eccentric. Only v_max carries over. DGF's concentric "
+                          "force is higher: 0.745 against 0.643 at -0.1 v_max, 0.545 against 0.444 at -0.2 v_max.",
+        "passive_fibre": "DGF: exponential, 0 only at 0.2 L_opt (0.0043 F_max at 0.8, 0.018 F_max at L_opt), strain "
+                         "at F_max set to PEE_slack - 1 + W/sqrt(k_rel); Chadwick: k_PEE (L_CE - PEE_slack)^2 beyond "
+                         "PEE_slack and nothing below. So DGF's muscles pull at rest where Chadwick's are slack.",
+        "tendon": "DGF: exponential, strain at F_max = u_max (0.04 here, DGF default 0.049); below slack the curve "
+                  "turns negative (-0.12 F_max at 2 % below slack), so the fibre equilibrium keeps the tendon taut; "
+                  "Chadwick: quadratic k_SEE e^2 with k_SEE = 1/(u_max L_slack)^2 plus a k_lin floor.",
+        "activation": "DGF: tanh-smoothed switch between T_act (0.5 + 1.5 a) and T_deact / (0.5 + 1.5 a) "
+                      "(smoothing ACTIVATION_SMOOTHING); Chadwick (eq 3): (u/T_act + (1-u)/T_deact)(u - a). Both time "
+                      "constants carry over; on the paper's test the activations differ by 0.026 RMS.",
+        "minimum_activation": "DGF refuses a = 0: the export starts it at DEFAULT_ACTIVATION['degroote'].",
+        "damping": _DAMPING,
+    },
 }
 # least-squares fit of DGF's active force-length width scale to Chadwick's curve
 ACTIVE_FL_FIT = np.linspace(0.5, 1.5, 201)
@@ -188,10 +219,13 @@ def _mesh_dir() -> Path:
 
 
 # --- the model ------------------------------------------------------------------------------
-def build_model(spec: dict, with_geometry: bool = True):
-    """The OpenSim Model of a model file's content (not yet finalised to a system)."""
+def build_model(spec: dict, with_geometry: bool = True, muscle_model: str = DEFAULT_MUSCLE_MODEL):
+    """The OpenSim Model of a model file's content (not yet finalised to a system), its
+    muscles one of MUSCLE_MODELS."""
+    if muscle_model not in MUSCLE_MODELS:
+        raise ExportError(f"muscle model {muscle_model!r} is not one of {', '.join(MUSCLE_MODELS)}")
     osim = require_opensim()
-    dofs, mc = spec["dofs"], spec["muscle_constants"]
+    dofs = spec["dofs"]
     links, carrier = _merge_plan(spec)
     model = osim.Model()
     model.setName(spec["name"])
@@ -272,9 +306,11 @@ def build_model(spec: dict, with_geometry: bool = True):
         f.setName(f"passive_{names[i]}")
         model.addForce(f)
 
-    width_scale = active_width_scale(float(mc["W"]))
+    make = _millard if muscle_model == "millard" else _degroote
     for mu in spec["muscles"]:
-        model.addForce(_muscle(osim, spec, mu, joint_of, width_scale))
+        m = make(osim, spec, mu)
+        m.set_path(_path(osim, spec, mu, joint_of))
+        model.addForce(m)
 
     for digit, tip in spec.get("fingertips", {}).items():
         k = int(tip["dof"])
@@ -304,8 +340,9 @@ def active_width_scale(W: float) -> float:
     return float(res.x)
 
 
-def _muscle(osim, spec: dict, mu: dict, joint_of: dict, width_scale: float):
-    dofs, mc = spec["dofs"], spec["muscle_constants"]
+def _path(osim, spec: dict, mu: dict, joint_of: dict):
+    """The muscle's eq-5 path as a FunctionBasedPath (length and exact moment arms)."""
+    dofs = spec["dofs"]
     name = mu["name"]
     cross = [int(j) for j in mu["dofs"]]
     if not cross:
@@ -328,10 +365,12 @@ def _muscle(osim, spec: dict, mu: dict, joint_of: dict, width_scale: float):
             ex, co = [[0] * dim], [0.0]
         o, c = polynomial_coefficients(ex, [-v for v in co], dim)   # moment arm = -dL/dq
         path.appendMomentArmFunction(osim.MultivariatePolynomialFunction(osim.Vector(c), dim, o))
+    return path
 
-    m = osim.DeGrooteFregly2016Muscle()
-    m.setName(name)
-    m.set_path(path)
+
+def _common(m, mu: dict, mc: dict, kind: str) -> float:
+    """The parameters both muscle models share; returns v_max."""
+    m.setName(mu["name"])
     m.set_max_isometric_force(float(mu["f_max"]))
     m.set_optimal_fiber_length(float(mu["l_ceopt"]))
     m.set_tendon_slack_length(float(mu["l_slack"]))
@@ -340,17 +379,43 @@ def _muscle(osim, spec: dict, mu: dict, joint_of: dict, width_scale: float):
     m.set_max_contraction_velocity(v_max)
     m.set_activation_time_constant(_muscle_param(mu, mc, "t_act", "T_act"))
     m.set_deactivation_time_constant(_muscle_param(mu, mc, "t_deact", "T_deact"))
+    m.set_fiber_damping(float(mc.get("damping", 0.0)) * v_max)
+    m.set_ignore_tendon_compliance(False)
+    m.set_default_activation(DEFAULT_ACTIVATION[kind])
+    return v_max
+
+
+def _degroote(osim, spec: dict, mu: dict):
+    mc = spec["muscle_constants"]
+    m = osim.DeGrooteFregly2016Muscle()
+    _common(m, mu, mc, "degroote")
     m.set_tendon_strain_at_one_norm_force(_muscle_param(mu, mc, "u_max", "u_max"))
     W, k_rel = _muscle_param(mu, mc, "W", "W"), _muscle_param(mu, mc, "k_rel", "k_rel")
     pee = _muscle_param(mu, mc, "pee_slack", "PEE_slack")
     m.set_passive_fiber_strain_at_one_norm_force(pee - 1.0 + W / math.sqrt(k_rel))
-    m.set_active_force_width_scale(width_scale)
-    m.set_fiber_damping(float(mc.get("damping", 0.0)) * v_max)
-    m.set_ignore_tendon_compliance(False)
+    m.set_active_force_width_scale(active_width_scale(W))
     m.set_tendon_compliance_dynamics_mode("explicit")
-    # handsim starts at rest with a = 0; DGF requires a default activation > 0
-    m.set_default_activation(DEFAULT_ACTIVATION)
     m.set_activation_dynamics_smoothing(ACTIVATION_SMOOTHING)
+    return m
+
+
+def _millard(osim, spec: dict, mu: dict):
+    from handsim.opensim import curves
+
+    mc = spec["muscle_constants"]
+    m = osim.Millard2012EquilibriumMuscle()
+    _common(m, mu, mc, "millard")
+    W, k_rel = _muscle_param(mu, mc, "W", "W"), _muscle_param(mu, mc, "k_rel", "k_rel")
+    pee = _muscle_param(mu, mc, "pee_slack", "PEE_slack")
+    A, g_max = _muscle_param(mu, mc, "A", "A"), _muscle_param(mu, mc, "g_max", "g_max")
+    if not m.get_fiber_damping() > 0.0:
+        raise ExportError(f"muscle {mu['name']}: Millard's muscle at zero activation needs fibre damping > 0 "
+                          f"(muscle_constants.damping is {mc.get('damping', 0.0)})")
+    m.set_ActiveForceLengthCurve(osim.ActiveForceLengthCurve(*curves.active_force_length(W).params))
+    m.set_ForceVelocityCurve(osim.ForceVelocityCurve(*curves.force_velocity(A, g_max).params))
+    m.set_FiberForceLengthCurve(osim.FiberForceLengthCurve(*curves.passive_fibre(W, k_rel, pee)))
+    m.set_TendonForceLengthCurve(osim.TendonForceLengthCurve(*curves.tendon(_muscle_param(mu, mc, "u_max", "u_max")).params))
+    m.set_minimum_activation(0.0)
     return m
 
 
@@ -392,7 +457,8 @@ def check_loads(osim, osim_path: Path) -> None:
         raise ExportError(f"meshes named in {osim_path.name} are not in {GEOMETRY_DIR}/: {', '.join(lost)}")
 
 
-def export(model_name: str | Path, out_dir: str | Path, with_geometry: bool = True) -> Path:
+def export(model_name: str | Path, out_dir: str | Path, with_geometry: bool = True,
+           muscle_model: str = DEFAULT_MUSCLE_MODEL) -> Path:
     """Write out_dir/<name>.osim (and out_dir/Geometry/ with the bone meshes) atomically:
     everything goes to a temporary directory beside out_dir, which replaces out_dir only
     when complete. Returns the .osim path."""
@@ -411,7 +477,7 @@ def export(model_name: str | Path, out_dir: str | Path, with_geometry: bool = Tr
     level = osim.Logger.getLevelString()
     osim.Logger.setLevelString("off")
     try:
-        model = build_model(spec, with_geometry)
+        model = build_model(spec, with_geometry, muscle_model)
         model.finalizeConnections()
     finally:
         osim.Logger.setLevelString(level)
@@ -445,10 +511,13 @@ def main(argv=None) -> int:
     p.add_argument("--model", default="hand24", help="model name or JSON path (default hand24)")
     p.add_argument("--out", type=Path, required=True, help="output directory (replaced as a whole)")
     p.add_argument("--no-geometry", action="store_true", help="leave out the bone meshes")
+    p.add_argument("--muscle", choices=MUSCLE_MODELS, default=DEFAULT_MUSCLE_MODEL,
+                   help="OpenSim muscle: Millard2012EquilibriumMuscle with curves fitted to handsim's (default) "
+                        "or DeGrooteFregly2016Muscle (OpenSim Moco's)")
     args = p.parse_args(argv)
     try:
         require_opensim().Logger.setLevelString("warn")
-        path = export(args.model, args.out, with_geometry=not args.no_geometry)
+        path = export(args.model, args.out, with_geometry=not args.no_geometry, muscle_model=args.muscle)
     except (OpenSimMissing, ModelFileError, ExportError) as exc:
         print(f"opensim_export: {exc}", file=sys.stderr)
         return 2

@@ -14,7 +14,8 @@ def require_opensim():
         import opensim
     except ImportError as exc:
         raise OpenSimMissing(f"the OpenSim Python bindings are not available ({exc}); {INSTALL_HINT}") from None
-    for name in ("FunctionBasedPath", "MultivariatePolynomialFunction", "DeGrooteFregly2016Muscle"):
+    for name in ("FunctionBasedPath", "MultivariatePolynomialFunction", "DeGrooteFregly2016Muscle",
+                 "Millard2012EquilibriumMuscle"):
         if not hasattr(opensim, name):
             raise OpenSimMissing(f"the installed opensim package lacks {name} (it needs OpenSim 4.5 or newer); "
                                  f"{INSTALL_HINT}")

@@ -147,3 +147,46 @@ def study_notes(doc: dict) -> str:
             f"{c['wall_s'] / 60:.1f} min on {c['workers']} workers.\n"
             f"- Each completion rate rests on {span(per_one)} trials (one-motion targets) or {span(per_all)} (all "
             f"targets); the two seeds agree on success in {agree} of {len(both)} paired trials.")
+
+
+def postures_note(doc: dict) -> str:
+    """Whether any operator completed a whole-hand posture, with the trial counts."""
+    one = _one_motion(doc)
+    postures = [t["name"] for t in doc["targets"] if t["name"] not in one]
+    counts = {p: [r["success"] for r in doc["rows"] if r["target"] == p] for p in postures}
+    done = {p: sum(c) for p, c in counts.items()}
+    trials = sorted({len(c) for c in counts.values()})
+    names = ", ".join(postures[:-1]) + f" or {postures[-1]}" if len(postures) > 1 else postures[0]
+    if not any(done.values()):
+        return (f"No variant's {names} was completed by any operator at any delay (0 of "
+                f"{'-'.join(str(n) for n in trials)} trials each).")
+    return "Whole-hand postures completed: " + ", ".join(f"{p} {done[p]} of {len(counts[p])}" for p in postures) + "."
+
+
+def success_summary(doc: dict, delay: float | None = None, strength_ratio: tuple[float, float] | None = None) -> str:
+    """At the default delay, per variant: the successes' mean completion time, path efficiency
+    and overshoots, and the mean effort over all its trials; `strength_ratio` (the source F_max
+    over the calibrated one, min and max) explains hand24-paper's small effort."""
+    d0 = _default_delay(doc) if delay is None else delay
+    parts, efforts = [], {}
+    for v in doc["variants"]:
+        rows = [r for r in _rows(doc, variant=v) if abs(r["delay"] - d0) < 1e-9]
+        ok = [r for r in rows if r["success"]]
+        efforts[v] = sum(r["effort"] for r in rows) / len(rows) if rows else float("nan")
+        if not ok:
+            parts.append(f"{v}: no success")
+            continue
+        t = sum(r["completion_time"] for r in ok) / len(ok)
+        eff = sum(r["path_efficiency"] for r in ok) / len(ok)
+        over = sum(r["overshoot"] for r in ok) / len(ok)
+        parts.append(f"{v} completes in {t:.1f} s on average (path efficiency {eff:.2f}, {over:.1f} overshoots "
+                     f"per success; {len(ok)} successes)")
+    others = [e for v, e in efforts.items() if v != "hand24-paper"]
+    text = (f"At {d0 * 1e3:.0f} ms, over the successful trials: " + "; ".join(parts) + ". The effort is "
+            f"{min(others):.2f}-{max(others):.2f} mean excitation over all trials")
+    if "hand24-paper" in efforts:
+        text += f" (hand24-paper {efforts['hand24-paper']:.3f}"
+        if strength_ratio:
+            text += f": its muscles are {strength_ratio[0]:.1f}-{strength_ratio[1]:.1f} times stronger, the source F_max"
+        text += ")"
+    return text + "."

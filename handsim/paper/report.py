@@ -398,7 +398,7 @@ def opensim_section(res: dict) -> str:
     fav = r.get("most_favourable")
     text = ["## 7. The same test in OpenSim", "",
             f"The model exported to OpenSim {r['opensim_version']} (`handsim export-osim`: the same bodies, joints, "
-            f"paths and passive moments, checked against handsim to 1e-9), muscles {r['muscle_model']}; the paper's "
+            f"paths and passive moments, checked against handsim to 1e-9), muscles {r.get('opensim_muscle', r['muscle_model'])}; the paper's "
             f"test over {r['duration_s']:g} s" + (" (quick)" if r["quick"] else "") + f", each run capped at "
             f"{r['cap_s']:g} s of wall time. CPU time per simulated second ({r['timing']}); RMS joint-angle "
             "difference to handsim on the same excitations.", "",
