@@ -38,7 +38,7 @@ README = REPO_DIR / "README.md"
 RESULTS_DIR = REPO_DIR / "docs" / "results"
 SECTIONS = ("paper-table", "paper-findings", "intrinsic-answer", "performance-table", "performance-notes",
             "stream-table", "opensim-table", "sensitivity-bench-table", "study-table", "joint-curves-table",
-            "passive-joints-table", "tendon-slack-table", "embedded-table", "specific-tension-table",
+            "passive-joints-table", "passive-joints-summary", "stability-moved", "tendon-slack-table", "embedded-table", "specific-tension-table",
             "operator-calibration-table", "operator-completion-table", "operator-one-motion-table",
             "operator-targets-table", "operator-findings", "operator-check", "operator-study-notes",
             "operator-postures-note", "operator-success-summary",
@@ -48,8 +48,8 @@ SECTIONS = ("paper-table", "paper-findings", "intrinsic-answer", "performance-ta
 PAGES = {"README.md": ("paper-table", "paper-findings", "performance-table", "embedded-table"),
          "docs/embedded.md": ("embedded-table",),
          "docs/performance.md": ("performance-table", "performance-notes"),
-         "docs/studies.md": ("intrinsic-answer", "sensitivity-bench-table", "study-table", "passive-joints-table",
-                             "tendon-slack-table"),
+         "docs/studies.md": ("stability-moved", "intrinsic-answer", "sensitivity-bench-table", "study-table",
+                             "passive-joints-table", "passive-joints-summary", "tendon-slack-table"),
          "docs/streaming.md": ("stream-table",),
          "docs/opensim.md": ("opensim-table",),
          "docs/model.md": ("joint-curves-table", "specific-tension-table", "strength-calibration-table"),
@@ -158,6 +158,52 @@ def joint_curves_table(model: str = "hand24") -> list[str]:
         resid = (f"{fit['rms_residual_Nm']:.2g} / {fit['max_residual_Nm']:.2g}" if fit else "")
         rows.append([d["name"], element, data, resid])
     return _table(["DoF", "joint element", "data", "fit residual RMS / max (N m)"], rows)
+
+
+def stability_moved(rows) -> str:
+    """Where the fastest instability was on the paper's joints and where it is now, and what
+    the committed structures and reflex studies (docs/results/stabilisers/) leave of it."""
+    if not rows:
+        return "(no passive-joints study committed)"
+    base = RESULTS_DIR / "stabilisers"
+    try:
+        stab = json.loads((base / "stabilisers.json").read_text())
+        refl = json.loads((base / "reflex.json").read_text())
+    except (OSError, json.JSONDecodeError):
+        return "(no stabilisers study committed)"
+
+    def worst(col):
+        r = max(rows, key=lambda r: r[col]["mre"])
+        return r, r[col]
+
+    (r0, c0), (r1, c1) = worst("eq2"), worst("curves_resolved")
+    dof, weight = c1["dominant"][0]
+
+    def max_mre(variant):
+        return max(v["mre"] for v in stab["variants"][variant]["rows"].values())
+
+    allthree = "hand24+orl+ligaments+extensor"
+    scaled = [f"x{k:g}" for k in stab["stiffness_scales"]]
+    scaled_mre = [max_mre(f"{allthree}@k{k:g}") for k in stab["stiffness_scales"]]
+    lin = refl["linear"]["hand24"]["combined"]
+    best = (lin.get("0.025") or next(iter(lin.values())))["best"]["max_mre"]
+    stable = sum(v["n_unstable"] == 0 for name, var in stab["variants"].items() for v in var["rows"].values())
+    return (f"Against the runs on the paper's eq-2 joints, the fastest instability has moved: it was "
+            f"{c0['dominant'][0][0]} (hand24-paper {c0['mre']:.1f} 1/s at {r0['posture']}/{r0['effort']}); it is now "
+            f"{r1['posture']}/{r1['effort']}, {c1['mre']:.1f} 1/s, {dof} ({weight:.2f} of the mode). Neither the "
+            f"structures (all three: {max_mre(allthree):.1f} 1/s; stiffness scaled "
+            + ", ".join(f"{k} {m:.1f}" for k, m in zip(scaled, scaled_mre))
+            + f") nor any reflex gain or delay (best at 25 ms: {best:.1f} 1/s) makes an equilibrium stable "
+              f"({stable} stable equilibria over every structure variant).")
+
+
+def passive_joints_summary(rows) -> str:
+    from handsim.studies.passive_joints import summary
+    if not rows:
+        return "(no passive-joints study committed)"
+    import statistics
+    ratio = sorted(1.0 / r for r in _source_strength_ratios())
+    return summary(rows, (ratio[0], statistics.median(ratio), ratio[-1]))
 
 
 def passive_joints_table(rows) -> str:
@@ -275,7 +321,7 @@ def opensim_muscles(o: dict) -> list[str]:
     return ["", f"Muscles {o['opensim_muscle']}. Relaxed (activation {rx['activation_opensim']:g}, fibres balanced) "
                 f"over {rx['postures']}: the largest force difference is {rx['max_abs_difference_N']:.3f} N (handsim's "
                 f"forces up to {rx['handsim_max_N']:.3g} N); above {rx['taut']['above_N']:g} N ({rx['taut']['count']} "
-                f"muscle-postures) OpenSim's force is handsim's {rd['median']:+.1%} (median; 5-95 % "
+                f"muscle-postures) OpenSim's force differs from handsim's by {rd['median']:+.1%} (median; 5-95 % "
                 f"{rd['p5']:+.1%} to {rd['p95']:+.1%}, range {rd['min']:+.1%} to {rd['max']:+.1%}); where handsim's "
                 f"muscles are slack OpenSim's carry at most {rx['slack']['opensim_max_N']:.3f} N. Fully active at the "
                 f"passive start, OpenSim / handsim force ratio {iso['min']:.3f} to {iso['max']:.3f} "
@@ -408,6 +454,8 @@ BUILDERS = {
     "study-table": lambda f: "\n".join(study_table(f["study"])),
     "joint-curves-table": lambda f: "\n".join(joint_curves_table()),
     "passive-joints-table": lambda f: passive_joints_table(f.get("passive_joints") or []),
+    "passive-joints-summary": lambda f: passive_joints_summary(f.get("passive_joints") or []),
+    "stability-moved": lambda f: stability_moved(f.get("passive_joints") or []),
     "tendon-slack-table": lambda f: tendon_slack_table(f.get("tendon_slack")),
     "embedded-table": lambda f: embedded_table(f.get("embedded")),
     "specific-tension-table": lambda f: specific_tension_table(f.get("specific_tension")),
@@ -424,11 +472,17 @@ BUILDERS = {
 }
 
 
-def _source_strength_ratio() -> tuple[float, float]:
-    """hand24's source F_max over its calibrated F_max (handsim.derive.specific_tension), min and max."""
+def _source_strength_ratios() -> list[float]:
+    """hand24's source F_max over its calibrated F_max (handsim.derive.specific_tension), per
+    calibrated muscle."""
     from handsim.model import read_model_file
     spec, _ = read_model_file("hand24")
-    r = [m["calibrated"]["f_max"]["source_value"] / m["f_max"] for m in spec["muscles"] if "f_max" in m.get("calibrated", {})]
+    return [m["calibrated"]["f_max"]["source_value"] / m["f_max"] for m in spec["muscles"]
+            if "f_max" in m.get("calibrated", {})]
+
+
+def _source_strength_ratio() -> tuple[float, float]:
+    r = _source_strength_ratios()
     return min(r), max(r)
 
 

@@ -59,6 +59,24 @@ def table(rows: list[dict]) -> str:
     return "\n".join(out)
 
 
+def summary(rows: list[dict], strength: tuple[float, float, float] | None = None) -> str:
+    """The table's figures in a sentence: the MRE range and the unstable eigenvalues over the
+    eight equilibria in each column, and the re-solved equilibria's largest posture error per
+    posture; `strength` (calibrated F_max over the source's: min, median, max) says how much
+    weaker hand24's muscles are."""
+    def span(col):
+        mre = [r[col]["mre"] for r in rows]
+        return f"MRE {min(mre):.1f}-{max(mre):.1f}/s, {sum(r[col]['n_unstable'] for r in rows)} unstable eigenvalues over the {len(rows)}"
+    moved = {}
+    for r in rows:
+        moved[r["posture"]] = max(moved.get(r["posture"], 0.0), r["curves_resolved"]["posture_error_max_deg"])
+    weaker = (f" hand24's F_max is {100 * strength[0]:.0f}-{100 * strength[2]:.0f} % of the source values (median "
+              f"{100 * strength[1]:.0f} %)." if strength else "")
+    return (f"At the same postures and activations, hand24: {span('curves_same_state')} (the paper's model there: "
+            f"{span('eq2')}).{weaker} Re-solved, hand24's equilibria move (the largest posture errors: "
+            + ", ".join(f"{p} {e:.1f}" for p, e in moved.items()) + f" deg): {span('curves_resolved')}.")
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m handsim.studies.passive_joints", description=__doc__.split("\n\n")[0])
     ap.add_argument("--paper", type=Path, default=Path("results/paper"), help="hand24's paper run (results.json)")
