@@ -38,7 +38,8 @@ README = REPO_DIR / "README.md"
 RESULTS_DIR = REPO_DIR / "docs" / "results"
 SECTIONS = ("paper-table", "paper-findings", "intrinsic-answer", "performance-table", "performance-notes",
             "stream-table", "opensim-table", "sensitivity-bench-table", "study-table", "joint-curves-table",
-            "passive-joints-table", "passive-joints-summary", "stability-moved", "tendon-slack-table", "embedded-table", "specific-tension-table",
+            "passive-joints-table", "passive-joints-summary", "stability-moved", "tendon-slack-table",
+            "tendon-slack-findings", "srs-findings", "srs-stiffness-findings", "embedded-table", "specific-tension-table",
             "operator-calibration-table", "operator-completion-table", "operator-one-motion-table",
             "operator-targets-table", "operator-findings", "operator-check", "operator-study-notes",
             "operator-postures-note", "operator-success-summary",
@@ -48,8 +49,9 @@ SECTIONS = ("paper-table", "paper-findings", "intrinsic-answer", "performance-ta
 PAGES = {"README.md": ("paper-table", "paper-findings", "performance-table", "embedded-table"),
          "docs/embedded.md": ("embedded-table",),
          "docs/performance.md": ("performance-table", "performance-notes"),
-         "docs/studies.md": ("stability-moved", "intrinsic-answer", "sensitivity-bench-table", "study-table",
-                             "passive-joints-table", "passive-joints-summary", "tendon-slack-table"),
+         "docs/studies.md": ("stability-moved", "srs-findings", "srs-stiffness-findings", "intrinsic-answer", "sensitivity-bench-table", "study-table",
+                             "passive-joints-table", "passive-joints-summary", "tendon-slack-table",
+                             "tendon-slack-findings"),
          "docs/streaming.md": ("stream-table",),
          "docs/opensim.md": ("opensim-table",),
          "docs/model.md": ("joint-curves-table", "specific-tension-table", "strength-calibration-table"),
@@ -209,6 +211,33 @@ def passive_joints_summary(rows) -> str:
 def passive_joints_table(rows) -> str:
     from handsim.studies.passive_joints import table
     return table(rows) if rows else "(no passive-joints study committed)"
+
+
+def srs_findings() -> str:
+    """handsim srs's findings from its committed srs.json (docs/results/srs/)."""
+    from handsim.core import codegen
+    from handsim.model import read_model_file
+    from handsim.studies.srs import findings
+    try:
+        res = json.loads((RESULTS_DIR / "srs" / "srs.json").read_text())
+    except (OSError, json.JSONDecodeError):
+        return "(no short-range-stiffness study committed)"
+    return findings(res, 1e3 * codegen.solver_step(read_model_file("hand24")[0]))
+
+
+def srs_stiffness_findings() -> str:
+    """handsim srs-stiffness's findings from its committed stiffness.json (docs/results/srs/)."""
+    from handsim.studies.srs_stiffness import findings
+    try:
+        res = json.loads((RESULTS_DIR / "srs" / "stiffness.json").read_text())
+    except (OSError, json.JSONDecodeError):
+        return "(no stiffness study committed)"
+    return findings(res)
+
+
+def tendon_slack_findings(result) -> str:
+    from handsim.studies.tendon_slack import findings
+    return findings(result) if result else "(no tendon-slack study committed)"
 
 
 def tendon_slack_table(result) -> str:
@@ -457,6 +486,9 @@ BUILDERS = {
     "passive-joints-summary": lambda f: passive_joints_summary(f.get("passive_joints") or []),
     "stability-moved": lambda f: stability_moved(f.get("passive_joints") or []),
     "tendon-slack-table": lambda f: tendon_slack_table(f.get("tendon_slack")),
+    "tendon-slack-findings": lambda f: tendon_slack_findings(f.get("tendon_slack")),
+    "srs-findings": lambda f: srs_findings(),
+    "srs-stiffness-findings": lambda f: srs_stiffness_findings(),
     "embedded-table": lambda f: embedded_table(f.get("embedded")),
     "specific-tension-table": lambda f: specific_tension_table(f.get("specific_tension")),
     "strength-calibration-table": lambda f: strength_calibration_table(f.get("strength_calibration")),

@@ -290,3 +290,111 @@ def main(argv=None) -> int:
 
 if __name__ == "__main__":
     sys.exit(main())
+
+
+HELD_MRE = 0.5      # 1/s: with the element on, slower than this (time constant over 2 s) counts as held
+
+
+def _cells(cells: list[str]) -> str:
+    """'A and L' when both efforts of a posture are in the list, else the cells themselves."""
+    postures = []
+    for c in cells:
+        p = c.split("/")[0]
+        if p not in postures:
+            postures.append(p)
+    parts = [p if all(f"{p}/{e}" in cells for e in ("min", "max")) else "/".join(c for c in cells if c.startswith(p + "/"))
+             for p in postures]
+    return ", ".join(parts[:-1]) + f" and {parts[-1]}" if len(parts) > 1 else (parts[0] if parts else "none")
+
+
+def findings(res: dict, default_h_ms: float | None = None) -> str:
+    """The study's findings as the docs page states them, every number from `res`."""
+    models = res["models"]
+    out = []
+    lines = []
+    for name, e in models.items():
+        lin = e["linear"]
+        held = [c for c, r in lin.items() if r["on"]["mre"] < HELD_MRE]
+        rest = [c for c in lin if c not in held]
+        lowered = sum(r["on"]["mre"] < r["off"]["mre"] for r in lin.values())
+        if name == next(iter(models)):
+            taus = [lin[c]["on"]["tau_fastest_s"] for c in held]
+            s = (f"- The element removes the instability (MRE under {HELD_MRE:g} 1/s with it on) at {_cells(held)} "
+                 f"of {name}, and only there: the MRE falls from "
+                 + ", ".join(f"{lin[c]['off']['mre']:.2f}" for c in held) + " to "
+                 + ", ".join(f"{lin[c]['on']['mre']:.2f}" for c in held)
+                 + f" 1/s ({', '.join(held)}), the fastest remaining time constant {min(taus):.0f} to {max(taus):.0f} s."
+                 if held else f"- The element holds no equilibrium of {name}.")
+            if rest:
+                d = [abs(lin[c]["off"]["mre"] - lin[c]["on"]["mre"]) for c in rest]
+                s += (f" At {_cells(rest)} it changes the MRE by {max(d):.2f} 1/s at most (on: "
+                      + ", ".join(f"{lin[c]['on']['mre']:.2f} at {c}" for c in rest) + ").")
+            lines.append(s)
+        else:
+            s = f"On {name} it holds {_cells(held)}"
+            if rest:
+                on = [lin[c]["on"]["mre"] for c in rest]
+                s += f" but not {_cells(rest)} ({min(on):.1f}-{max(on):.1f} 1/s on)"
+            s += f"; it lowers the MRE at {lowered} of {len(lin)}."
+            lines.append(s)
+    out.append(" ".join(lines))
+
+    first = next(iter(models))
+    lin = models[first]["linear"]
+    down, up = [], []
+    for p in sorted({c.split("/")[0] for c in lin}):
+        lo, hi = lin.get(f"{p}/min"), lin.get(f"{p}/max")
+        if lo and hi:
+            (down if hi["on"]["mre"] < lo["on"]["mre"] else up).append(f"{p} {lo['on']['mre']:.2f} -> {hi['on']['mre']:.2f}")
+    out.append(f"- Co-contraction with the element on ({first}, MRE from min to max effort) lowers the MRE at "
+               + ("; ".join(down) or "no posture") + " and raises it at " + ("; ".join(up) or "no posture")
+               + ": the paper's claim that co-contraction stabilises holds where the element has the unstable "
+                 "mode's muscles to work on.")
+
+    counts = {n: {k: [c for c, v in e["pulse"].items() if v[k]["returned"]] for k in PULSE_CASES}
+              for n, e in models.items() if "pulse" in e}
+    total = sum(len(e["pulse"]) for e in models.values() if "pulse" in e)
+    peaks = [models[first]["pulse"][c]["on"]["peak_deg"] for c in counts[first]["on"]]
+    differ = [f"{n}: {len(c['reflex_on'])} against {len(c['on'])}" for n, c in counts.items() if c["reflex_on"] != c["on"]]
+    joint = max(abs(r["reflex_on"]["mre_joint"] - r["on"]["mre"]) for r in lin.values())
+    loops = [r["reflex"]["mre"] for r in lin.values()]
+    s = (f"- The {res['pulse']['force_n']:g} N pulse returns within 1 deg with the element on at "
+         f"{len(counts[first]['on'])} of {len(lin)} equilibria on {first}"
+         + (f" ({_cells(counts[first]['on'])}, peak {min(peaks):.1f}-{max(peaks):.1f} deg)" if peaks else "")
+         + ", " + ", ".join(f"{len(c['on'])} on {n}" for n, c in counts.items() if n != first)
+         + f"; without it at {sum(len(c['off']) for c in counts.values())} of the {total}. The reflex alone returns "
+         f"{sum(len(c['reflex']) for c in counts.values()) or 'none'}; the reflex with the element returns the same "
+         f"ones as the element alone" + (f" (except {'; '.join(differ)})" if differ else "")
+         + f". Linearised with the reflex as well, the hand's modes stay where the element puts them ({first}: every "
+           f"equilibrium's hand MRE with both equals the element's alone within {joint:.2f} 1/s) while the reflex's own "
+           f"muscle loops run at {min(loops):.0f}-{max(loops):.0f} 1/s at this gain.")
+    out.append(s)
+
+    big = models[first].get("pulse_large")
+    if big:
+        forces = list(next(iter(big.values())))
+        parts = []
+        for f in forces:
+            back = [c for c, v in big.items() if v[f]["on"]["returned"]]
+            pk = [big[c][f]["on"]["peak_deg"] for c in back]
+            parts.append(f"a {f} pulse is returned at {_cells(back)}" + (f" (peaks {min(pk):.1f}-{max(pk):.1f} deg)" if pk else ""))
+        off_back = sum(v[f]["off"]["returned"] for v in big.values() for f in forces)
+        out.append(f"- Larger pulses with the element on ({first}): " + "; ".join(parts)
+                   + (", where off nothing returns at any force." if not off_back else f"; off {off_back} return."))
+    c = models[first].get("step_cost")
+    if c:
+        steps = models[first]["largest_step"]
+        ok = [k for k, v in steps.items() if v["on"]]
+        refused = [k for k, v in steps.items() if not v["on"]]
+        below = []
+        for k, v in steps.items():          # the largest step below which every step ran
+            if not v["on"]:
+                break
+            below.append(k)
+        out.append(f"- Cost and step size: {c['on_us']:.1f} us per step on, {c['off_us']:.1f} off ({c['ratio']:.2f}x, "
+                   f"CPU time, {first}, h = {1e3 * c['h']:g} ms). The paper's test with the element on runs at "
+                   + ", ".join(k.replace(' ms', '') for k in ok) + " ms and is refused (a diverged step) at "
+                   + ", ".join(k.replace(' ms', '') for k in refused) + " ms: with `muscle.srs` on set `solver.h` to "
+                   + (f"{below[-1]} or less" if below else "below the smallest step tried")
+                   + (f" (the plain model's default is {default_h_ms:g} ms)." if default_h_ms else "."))
+    return "\n".join(out)

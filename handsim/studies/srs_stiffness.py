@@ -503,3 +503,60 @@ def main(argv=None) -> int:
 
 if __name__ == "__main__":
     sys.exit(main())
+
+
+def findings(res: dict) -> str:
+    """The stiffness study's findings as the docs page states them, every number from `res`
+    (``handsim srs-stiffness``'s stiffness.json)."""
+    models = res["models"]
+    first = next(iter(models))
+    co = {j: {r["level"]: r for r in rows} for j, rows in models[first]["cocontraction"].items()}
+    mcp, wrist = co["index MCP"], co["wrist"]
+    top = max(mcp)
+    falls = mcp[top]["off"] < mcp[0.0]["off"]
+    out = [f"- At the index MCP the Hill model's K {'falls' if falls else 'rises'} with co-contraction ({first}: "
+           f"{mcp[0.0]['off']:.3f} relaxed, {mcp[0.1]['off']:.3f} at level 0.1, {mcp[top]['off']:.3f} at {top:g} N m/rad)"
+           + (": the pulling muscles' moment-arm change (-F dr/dq) outgrows their own stiffness, so co-contraction "
+              "destabilises the joint." if mcp[top]["off"] < 0 else ".")
+           + f" With the element K rises with it ({mcp[0.05]['on']:.2f} at 0.05, {mcp[0.1]['on']:.2f} at 0.1, "
+             f"{mcp[top]['on']:.2f} at {top:g}"
+           + "".join(f"; {n} {next(r['on'] for r in m['cocontraction']['index MCP'] if r['level'] == 0.1):.2f} at 0.1"
+                     for n, m in models.items() if n != first and not n.endswith("-paper"))
+           + f"). At the wrist K rises in both, {wrist[0.0]['off']:.3f} relaxed to {wrist[0.1]['off']:.3f} off and "
+             f"{wrist[0.1]['on']:.2f} on at 0.1, {wrist[top]['on']:.1f} on at {top:g}."]
+
+    def human(id_, model=first):
+        return next(c for c in res["comparison"] if c["id"] == id_ and c["model"] == model)
+
+    m_mcp = human("pmc7775510_mcp_relaxed")
+    p_mcp = human("pmc7775510_mcp_relaxed", f"{first}-paper")
+    lo, hi = m_mcp["human_range"]
+    fo = human("formica2012_wrist_relaxed")
+    dc = human("drake_charles2014_wrist_relaxed")
+    p_w = human("formica2012_wrist_relaxed", f"{first}-paper")
+    w = fo["model_off"]
+    wlo, whi = fo["human_range"]
+    ho = human("holmes2015_wrist_grip")
+    grip = {r["grip"]: r for r in models[first]["grip"]}
+    g = max(grip)
+    rise = ho["human"] - 1.0
+    add_lo, add_hi = rise * wlo, rise * whi
+    on_add, cui_add = grip[g]["on"] - grip[0.0]["on"], grip[g]["on_cui"] - grip[0.0]["on_cui"]
+    out.append(
+        f"- Against people: relaxed, the model's index MCP ({m_mcp['model_off']:.3f} N m/rad) is "
+        f"{m_mcp['model_off'] / hi:.1f}-{m_mcp['model_off'] / lo:.1f} times the healthy {lo:.3f}-{hi:.3f} of a device "
+        f"study (Table 2, primary; the paper variants' {p_mcp['model_off']:.3f} is {p_mcp['model_off'] / m_mcp['human']:.2f} "
+        f"of its mean), its wrist ({w:.3f}; paper {p_w['model_off']:.3f}) {wlo / w:.0f}-{max(whi, dc['human']) / w:.0f} "
+        f"times below the relaxed {wlo:.3f}-{whi:.3f} (Formica et al. 2012) and {dc['human']:.3f} (Drake & Charles "
+        f"2014) N m/rad, both read in other projects' transcriptions. With effort the only checkable number is "
+        f"relative: wrist stiffness {100 * rise:+.0f} % from no grip to 10 % of maximal grip (Holmes, Tat & Keir 2015, "
+        f"abstract, an EMG-model estimate). The model's grip (finger and thumb flexors at {g:g}, wrist extensors "
+        f"balancing them) takes the wrist from {grip[0.0]['off']:.3f} to {grip[g]['off']:.3f} N m/rad with the element "
+        f"off and to {grip[g]['on']:.2f} with it on ({grip[g]['on_cui']:.2f} with Cui et al.'s whole-muscle "
+        f"{CUI_STIFFNESS:g} per unit force): applied to the relaxed human values the {100 * rise:.0f} % is "
+        f"+{add_lo:.2f}-{add_hi:.2f} N m/rad, so "
+        + ("without the element the model stiffens the wrist the wrong way" if grip[g]["off"] < grip[0.0]["off"]
+           else f"without the element it adds {grip[g]['off'] - grip[0.0]['off']:.2f}")
+        + f" and with it {on_add / add_hi:.0f}-{on_add / add_lo:.0f} times too much ({cui_add / add_hi:.0f}-"
+          f"{cui_add / add_lo:.0f} with Cui et al.'s value; {first}).")
+    return "\n".join(out)

@@ -273,6 +273,69 @@ def table(result: dict) -> str:
     return "\n".join(lines)
 
 
+FINGER_NAMES = {"2": "index", "3": "middle", "4": "ring", "5": "little"}
+
+
+def findings(result: dict) -> str:
+    """What the rows show, in sentences whose numbers all come from the study's result."""
+    rows = {r["label"]: r for r in result["rows"]}
+    model = rows["model file: flexors taut with the fingers straight"]
+    source = rows["source slack lengths (uncalibrated)"]
+    reference = [r for r in result["rows"] if r.get("flexor_posture") == "reference"]
+    straight = [r for r in result["rows"] if r.get("flexor_posture") == "straight" and r["tension_N"] is not None]
+    lo, hi = result["schuind_range_N"]
+
+    def span(values, f=".0f"):
+        values = list(values)
+        return f"{min(values):{f}}-{max(values):{f}}"
+
+    ten = model["tenodesis_deg"]
+    weakest = min(ten, key=ten.get)
+    fl = result.get("floor") or {}
+    at_lowest = fl.get("evaluations", {}).get(f"{lo:.6g}")
+    out = ["- **Tendons taut with the fingers straight give tenodesis"
+           + (" and keep the measured joint moments.**" if not model["kamper_missed"] else ".**")
+           + f" MCP + PIP of every finger moves {span(ten.values())} deg between the wrist at {WRIST_DEG:g} deg "
+           f"extension and {WRIST_DEG:g} deg flexion ({span(source['tenodesis_deg'].values())} with the source slack "
+           f"lengths; Su et al.'s slope gives {source['su_tenodesis_deg']:.0f}), and the total passive finger moments "
+           f"follow Kamper et al. 2002 (fit RMS {model['kamper_max_rms_Nm']:.3f} N m"
+           + (", every finger DoF with its curve)." if not model["kamper_missed"]
+              else f"; missed: {', '.join(model['kamper_missed'])}).")
+           + f" The {FINGER_NAMES.get(weakest, weakest)} finger sets the floor ({ten[weakest]:.0f} deg at the "
+           f"calibrated tension)"
+           + (f"; at Schuind et al.'s lowest {lo:.2f} N the least finger reaches {at_lowest:.1f} deg." if at_lowest
+              is not None else ".")]
+    if reference:
+        missed = sorted({d for r in reference for d in r["kamper_missed"]})
+        out.append(f"- **Taut at a flexed posture, the muscles are stiffer than the measured joints.** Made taut at "
+                   f"Su et al.'s relaxed angles, at {span((r['tension_N'] for r in reference), '.2g')} N, the relaxed "
+                   f"muscles alone exceed Kamper's moments at {', '.join(missed) or 'no DoF'} (RMS misfit "
+                   f"{span((r['kamper_max_rms_Nm'] for r in reference), '.2f')} N m), those DoFs keep the paper's "
+                   f"spring, and tenodesis overshoots ({span(v for r in reference for v in r['tenodesis_deg'].values())}"
+                   f" deg).")
+    su, ka = result.get("su_neutral_deg"), result.get("kamper_rest_deg")
+    if su and ka:
+        dip = "nowhere in the DIP's measured span" if ka["DIP"] is None else f"at DIP {ka['DIP']:.1f} deg"
+        out.append(f"- **The two published rest postures disagree, and the model follows the joint data.** Su et "
+                   f"al.'s relaxed fingers at wrist 0 are flexed {su['mcp']:.1f} / {su['pm']:.1f} / {su['md']:.1f} deg "
+                   f"(MCP / PIP / DIP); Kamper et al.'s whole-joint torque is zero at MCP {ka['MCP']:.1f} and PIP "
+                   f"{ka['PIP']:.1f} deg and {dip}. The calibrated hand rests within "
+                   f"{model['rest_max_error_vs_kamper_deg']:.0f} deg of Kamper's zeros, "
+                   f"{model['rest_max_error_deg']:.0f} deg from Su's angles.")
+    rest = model["flexor_rest_tension_N"].values()
+    out.append(f"- **Resting tension is lower than measured at rest.** With the fingers resting near extension, "
+               f"the finger flexors carry {min(rest):.2f}-{max(rest):.2f} N at the rest posture, "
+               + ("below" if max(rest) < lo else "against") + f" Schuind et al.'s {lo:.2f}-{hi:.2f} N.")
+    if straight:
+        top = max(straight, key=lambda r: r["tension_N"])
+        out.append(f"- **More tension gives more tenodesis, towards Su et al.'s slope.** The flexors made taut with "
+                   f"the fingers straight at {top['tension_N']:.2f} N give "
+                   + " / ".join(f"{v:.0f}" for v in top["tenodesis_deg"].values()) + " deg"
+                   + (" and still keep every finger DoF on Kamper et al.'s curves." if not top["kamper_missed"]
+                      else f" and miss Kamper et al.'s curves at {', '.join(top['kamper_missed'])}."))
+    return "\n".join(out)
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m handsim.studies.tendon_slack", description=__doc__.split("\n\n")[0])
     ap.add_argument("--model", default="hand24")

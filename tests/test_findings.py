@@ -1,0 +1,71 @@
+"""The docs pages' generated sentences follow their results: each generator, fed the committed
+result with one figure changed, says something else (tests/test_readme_figures.py checks that
+the pages equal what the committed results give)."""
+from __future__ import annotations
+
+import copy
+import json
+from pathlib import Path
+
+from handsim.operator import report as operator_report
+from handsim.studies import passive_joints, srs, srs_stiffness, tendon_slack
+
+RESULTS = Path(__file__).resolve().parent.parent / "docs" / "results"
+
+
+def _load(name: str):
+    return json.loads((RESULTS / name).read_text())
+
+
+def test_srs_findings_follow_the_held_equilibria_and_the_pulses():
+    res = _load("srs/srs.json")
+    text = srs.findings(res, 9)
+    assert "at A and L of hand24, and only there" in text and "(the plain model's default is 9 ms)" in text
+    changed = copy.deepcopy(res)
+    changed["models"]["hand24"]["linear"]["A/min"]["on"]["mre"] = 5.0       # A/min no longer held
+    assert "at A/max and L of hand24" in srs.findings(changed)
+    changed["models"]["hand24"]["largest_step"]["4 ms"]["on"] = False
+    assert "set `solver.h` to 3 ms or less" in srs.findings(changed)
+
+
+def test_stiffness_findings_follow_the_grip_and_the_human_values():
+    res = _load("srs/stiffness.json")
+    assert "stiffens the wrist the wrong way" in srs_stiffness.findings(res)
+    changed = copy.deepcopy(res)
+    grip = changed["models"]["hand24"]["grip"]
+    grip[-1]["off"] = grip[0]["off"] + 0.25
+    text = srs_stiffness.findings(changed)
+    assert "wrong way" not in text and "without the element it adds 0.25" in text
+
+
+def test_tendon_slack_findings_follow_the_rows():
+    res = _load("tendon_slack.json")
+    assert "every finger DoF with its curve" in tendon_slack.findings(res)
+    changed = copy.deepcopy(res)
+    row = next(r for r in changed["rows"] if r["label"].startswith("model file"))
+    row["kamper_missed"] = ["pm3_flexion"]
+    row["tenodesis_deg"]["5"] = 12.0
+    text = tendon_slack.findings(changed)
+    assert "missed: pm3_flexion" in text and "The little finger sets the floor (12 deg" in text
+
+
+def test_passive_joints_summary_counts_every_unstable_eigenvalue():
+    rows = _load("passive_joints.json")
+    n = sum(r["curves_resolved"]["n_unstable"] for r in rows)
+    assert f"{n} unstable eigenvalues over the 8." in passive_joints.summary(rows)
+    changed = copy.deepcopy(rows)
+    changed[0]["curves_resolved"]["n_unstable"] += 5
+    assert f"{n + 5} unstable eigenvalues over the 8." in passive_joints.summary(changed)
+
+
+def test_operator_sentences_follow_the_trials():
+    doc = _load("operator/study.json")
+    assert operator_report.postures_note(doc).startswith("No variant's")
+    changed = copy.deepcopy(doc)
+    row = next(r for r in changed["rows"] if r["target"] == "posture A")
+    row["success"] = True
+    assert "posture A 1 of" in operator_report.postures_note(changed)
+    before = operator_report.success_summary(doc)
+    for r in changed["rows"]:
+        r["completion_time"] = (r["completion_time"] or 0.0) + 1.0
+    assert operator_report.success_summary(changed) != before
