@@ -39,7 +39,7 @@ RESULTS_DIR = REPO_DIR / "docs" / "results"
 SECTIONS = ("paper-table", "paper-findings", "intrinsic-answer", "performance-table", "performance-notes",
             "stream-table", "opensim-table", "sensitivity-bench-table", "study-table", "joint-curves-table",
             "passive-joints-table", "passive-joints-summary", "stability-moved", "tendon-slack-table",
-            "tendon-slack-findings", "srs-findings", "srs-stiffness-findings", "embedded-table", "specific-tension-table",
+            "tendon-slack-findings", "srs-findings", "srs-stiffness-findings", "sensitivity-findings", "embedded-table", "specific-tension-table",
             "operator-calibration-table", "operator-completion-table", "operator-one-motion-table",
             "operator-targets-table", "operator-findings", "operator-check", "operator-study-notes",
             "operator-postures-note", "operator-success-summary",
@@ -49,7 +49,8 @@ SECTIONS = ("paper-table", "paper-findings", "intrinsic-answer", "performance-ta
 PAGES = {"README.md": ("paper-table", "paper-findings", "performance-table", "embedded-table"),
          "docs/embedded.md": ("embedded-table",),
          "docs/performance.md": ("performance-table", "performance-notes"),
-         "docs/studies.md": ("stability-moved", "srs-findings", "srs-stiffness-findings", "intrinsic-answer", "sensitivity-bench-table", "study-table",
+         "docs/studies.md": ("stability-moved", "srs-findings", "srs-stiffness-findings", "sensitivity-findings",
+                             "intrinsic-answer", "sensitivity-bench-table", "study-table",
                              "passive-joints-table", "passive-joints-summary", "tendon-slack-table",
                              "tendon-slack-findings"),
          "docs/streaming.md": ("stream-table",),
@@ -223,6 +224,17 @@ def srs_findings() -> str:
     except (OSError, json.JSONDecodeError):
         return "(no short-range-stiffness study committed)"
     return findings(res, 1e3 * codegen.solver_step(read_model_file("hand24")[0]))
+
+
+def sensitivity_findings() -> str:
+    """The committed sensitivity study's run and findings (docs/results/sensitivity/summary.json)."""
+    from handsim.studies.sensitivity.findings import findings, run_line
+    try:
+        res = json.loads((RESULTS_DIR / "sensitivity" / "summary.json").read_text())
+    except (OSError, json.JSONDecodeError):
+        return "(no sensitivity study committed)"
+    text = findings(res)
+    return f"- The run: {run_line(res)}.\n- {text[:1].upper()}{text[1:]}"
 
 
 def srs_stiffness_findings() -> str:
@@ -489,6 +501,7 @@ BUILDERS = {
     "tendon-slack-findings": lambda f: tendon_slack_findings(f.get("tendon_slack")),
     "srs-findings": lambda f: srs_findings(),
     "srs-stiffness-findings": lambda f: srs_stiffness_findings(),
+    "sensitivity-findings": lambda f: sensitivity_findings(),
     "embedded-table": lambda f: embedded_table(f.get("embedded")),
     "specific-tension-table": lambda f: specific_tension_table(f.get("specific_tension")),
     "strength-calibration-table": lambda f: strength_calibration_table(f.get("strength_calibration")),

@@ -69,3 +69,17 @@ def test_operator_sentences_follow_the_trials():
     for r in changed["rows"]:
         r["completion_time"] = (r["completion_time"] or 0.0) + 1.0
     assert operator_report.success_summary(changed) != before
+
+
+def test_sensitivity_findings_follow_the_ranks():
+    from handsim.studies.sensitivity import findings
+
+    summary = _load("sensitivity/summary.json")
+    text = findings.findings(summary)
+    rank = findings.morris_rank(summary, "mre_max", "damping:thumb")
+    assert f"the thumb's damping ranks {findings._ordinal(rank)} of 88" in text
+    changed = copy.deepcopy(summary)
+    m = changed["morris"]["mre_max"]
+    m["mu_star"][m["names"].index("damping:thumb")] = max(m["mu_star"]) + 1.0
+    assert "the thumb's damping ranks first of 88" in findings.findings(changed)
+    assert [findings._ordinal(n) for n in (2, 11, 12, 21, 69, 103)] == ["second", "11th", "12th", "21st", "69th", "103rd"]

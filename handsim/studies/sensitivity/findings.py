@@ -1,0 +1,73 @@
+"""The committed sensitivity study's findings in sentences (the docs page shows them through
+``handsim readme-figures``), every number from its summary.json."""
+from __future__ import annotations
+
+import numpy as np
+
+ORDINAL = {1: "first", 2: "second", 3: "third"}
+
+
+def _ordinal(n: int) -> str:
+    if n in ORDINAL:
+        return ORDINAL[n]
+    suffix = "th" if 10 <= n % 100 <= 20 else {1: "st", 2: "nd", 3: "rd"}.get(n % 10, "th")
+    return f"{n}{suffix}"
+
+
+def morris_rank(summary: dict, outcome: str, group: str) -> int:
+    """1 for the group with the largest Morris mu* for the outcome."""
+    m = summary["morris"][outcome]
+    order = np.argsort(-np.asarray(m["mu_star"]), kind="stable")
+    return int(np.where(order == m["names"].index(group))[0][0]) + 1
+
+
+def sobol_total(summary: dict, outcome: str, group: str) -> tuple[float, float] | None:
+    s = summary["sobol"][outcome]
+    if group not in s["names"]:
+        return None
+    i = s["names"].index(group)
+    return float(s["ST"][i]), float(s["ST_conf"][i])
+
+
+def run_line(summary: dict) -> str:
+    """Samples, wall time and how wide the Sobol intervals are."""
+    n = sum(r["evaluated"] + r["resumed_from"] for r in summary["runs"].values())
+    widths = []
+    for o, s in summary["sobol"].items():
+        top = np.argsort(-np.asarray(s["ST"]))[:3]
+        widths += [float(s["ST_conf"][i]) for i in top]
+    return (f"{n} samples, {summary['wall_s'] / 60:.1f} min; with N = {summary['config']['sobol_n']} the Sobol "
+            f"indices' 95 % intervals are wide (+-{min(widths):.2f} to +-{max(widths):.2f} for each outcome's three "
+            f"largest, `summary.md`)")
+
+
+def findings(summary: dict) -> str:
+    """Where the damping groups and the joints' measured curves rank, and how many equilibria a
+    sample keeps."""
+    groups = summary["groups"]
+    names = summary["morris"]["mre_max"]["names"]
+    damping = [g for g in names if g.startswith("damping:")]
+    n_unstable = summary["morris"]["n_unstable"]
+    damping_mu = max(n_unstable["mu_star"][names.index(g)] for g in damping) if damping else 0.0
+    curves = [g for g in names if g.startswith("curve:")]
+    best_curve = min(curves, key=lambda g: morris_rank(summary, "mre_max", g)) if curves else None
+    kept = summary["baseline"] and len(summary["baseline"]["labels"]) - summary["morris_failures"]["mean_lost_equilibria"]
+    parts = []
+    if "damping:thumb" in names:
+        parts.append(f"the thumb's damping ranks {_ordinal(morris_rank(summary, 'mre_max', 'damping:thumb'))} of "
+                     f"{groups} by Morris mu* for the largest MRE")
+    parts.append("no damping group moves the number of unstable eigenvalues at all (mu* 0)" if damping_mu == 0
+                 else f"the damping groups move the number of unstable eigenvalues by mu* {damping_mu:.2g} at most")
+    text = (", ".join(parts) + f", and a sample keeps {kept:.1f} of {len(summary['baseline']['labels'])}.")
+    if best_curve:
+        st = sobol_total(summary, "mre_max", best_curve)
+        who = best_curve.split(":")[1]
+        who = f"the {who} finger's" if who in ("index", "middle", "ring", "little") else f"the {who}'s"
+        text += (f" Of the joints' measured curves, {who} ranks "
+                 f"{_ordinal(morris_rank(summary, 'mre_max', best_curve))} of {groups} by Morris mu* for the largest "
+                 f"MRE" + (f", Sobol ST {st[0]:.2f} +- {st[1]:.2f}" if st else "") + ".")
+    if "damping:wrist" in names:
+        st = sobol_total(summary, "mre_max", "damping:wrist")
+        text += (f" The wrist's damping ranks {_ordinal(morris_rank(summary, 'mre_max', 'damping:wrist'))} by Morris "
+                 f"mu* for the largest MRE" + (f", Sobol ST {st[0]:.2f} +- {st[1]:.2f}" if st else "") + ".")
+    return text
