@@ -559,4 +559,18 @@ def findings(res: dict) -> str:
            else f"without the element it adds {grip[g]['off'] - grip[0.0]['off']:.2f}")
         + f" and with it {on_add / add_hi:.0f}-{on_add / add_lo:.0f} times too much ({cui_add / add_hi:.0f}-"
           f"{cui_add / add_lo:.0f} with Cui et al.'s value; {first}).")
+    y = models[first].get("yield")
+    if y:
+        lin = [v for e in y.values() for v in e["linear_to_deg"].values() if v is not None]
+        plat = [v for e in y.values() for v in e["plateau_from_deg"].values() if v is not None]
+        e0 = next(iter(y.values()))
+        top = max(e0["stretch_deg"])
+        share = {j: e["srs_share_nm"][e["stretch_deg"].index(max(e["stretch_deg"]))] for j, e in y.items()}
+        out.append(f"- The element's limits ([yield.png](results/srs/yield.png), {first}): under a held stretch at "
+                   f"co-contraction {e0['level']:g} its share of the restoring moment is within 10 % of the "
+                   f"linearisation up to {min(lin):.0f}-{max(lin):.0f} deg and reaches 90 % of its value at {top:g} deg ("
+                   + ", ".join(f"{v:.2f} N m at the {j}" for j, v in share.items())
+                   + f") by {min(plat):.0f}-{max(plat):.0f} deg; past there it adds a nearly constant moment and the "
+                     f"slope returns toward the Hill model's (the larger pulses above show the same in the time "
+                     f"domain).")
     return "\n".join(out)
