@@ -42,7 +42,7 @@ SECTIONS = ("paper-table", "paper-findings", "intrinsic-answer", "performance-ta
             "tendon-slack-findings", "srs-findings", "srs-stiffness-findings", "sensitivity-findings", "embedded-table", "specific-tension-table",
             "operator-calibration-table", "operator-completion-table", "operator-one-motion-table",
             "operator-targets-table", "operator-findings", "operator-check", "operator-study-notes",
-            "operator-postures-note", "operator-success-summary",
+            "operator-postures-note", "operator-success-summary", "operator-cocontraction",
             "strength-calibration-table")
 # each page (relative to the repository) and the generated sections it carries; every section is on
 # at least one page, and a section may be on several (the front page and its topic's page)
@@ -58,7 +58,8 @@ PAGES = {"README.md": ("paper-table", "paper-findings", "performance-table", "em
          "docs/model.md": ("joint-curves-table", "specific-tension-table", "strength-calibration-table"),
          "docs/operator.md": ("operator-calibration-table", "operator-check", "operator-completion-table",
                               "operator-one-motion-table", "operator-targets-table", "operator-findings",
-                              "operator-study-notes", "operator-postures-note", "operator-success-summary")}
+                              "operator-study-notes", "operator-postures-note", "operator-success-summary",
+                              "operator-cocontraction")}
 class FiguresError(Exception):
     """A result file is missing or malformed, or a page lacks a generated section (or has a stray one)."""
 
@@ -513,6 +514,7 @@ BUILDERS = {
     "operator-check": lambda f: _operator("calibration_notes", f, paper=f["paper"]),
     "operator-study-notes": lambda f: _operator("study_notes", f),
     "operator-postures-note": lambda f: _operator("postures_note", f),
+    "operator-cocontraction": lambda f: _operator_cocontraction(),
     "operator-success-summary": lambda f: _operator("success_summary", f, strength_ratio=_source_strength_ratio()),
 }
 
@@ -529,6 +531,15 @@ def _source_strength_ratios() -> list[float]:
 def _source_strength_ratio() -> tuple[float, float]:
     r = _source_strength_ratios()
     return min(r), max(r)
+
+
+def _operator_cocontraction() -> str:
+    from handsim.operator.report import cocontraction_note
+    try:
+        sweep = json.loads((RESULTS_DIR / "operator" / "cocontraction.json").read_text())
+    except (OSError, json.JSONDecodeError):
+        sweep = None
+    return cocontraction_note(sweep)
 
 
 def _operator(table: str, figures: dict, **kw) -> str:

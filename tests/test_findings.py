@@ -83,3 +83,15 @@ def test_sensitivity_findings_follow_the_ranks():
     m["mu_star"][m["names"].index("damping:thumb")] = max(m["mu_star"]) + 1.0
     assert "the thumb's damping ranks first of 88" in findings.findings(changed)
     assert [findings._ordinal(n) for n in (2, 11, 12, 21, 69, 103)] == ["second", "11th", "12th", "21st", "69th", "103rd"]
+
+
+def test_cocontraction_note_follows_the_sweep():
+    sweep = _load("operator/cocontraction.json")
+    assert "no level completes more targets than c0 = 0." in operator_report.cocontraction_note(sweep)
+    changed = copy.deepcopy(sweep)
+    top = changed["levels"][-1]
+    top["successes"] = 12
+    top["completed"] = list(changed["targets"][:12])
+    text = operator_report.cocontraction_note(changed)
+    assert f"c0 = {top['cocontraction']:g} completes the most." in text
+    assert operator_report.cocontraction_note(None).startswith("(no co-contraction sweep")

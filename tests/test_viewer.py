@@ -507,17 +507,23 @@ def test_posture_preset_sets_the_equilibrium_excitations(page, presets, viewer_m
                                                       for i, n in enumerate(viewer_model.muscle_names)))(
                  slider_values(page)))
 
+    checked = ("mcp3_flexion", "pm3_flexion", "md3_flexion")
+
     def at_equilibrium():           # paused there (time 0), with a stability readout of that state
         text = page_text(page)
+        # the joint readouts are separate GUI elements that the browser may draw a moment after
+        # the status line: wait for them too (each must be within its display rounding)
         return ("at the equilibrium state" in text and readout(page, "Simulated time", text) == 0.0
-                and stability_time(page, text) == 0.0 and shown(page, "State") != before)
+                and stability_time(page, text) == 0.0 and shown(page, "State") != before
+                and all(abs(value(page, d, text) - np.degrees(x[viewer_model.dof_names.index(d)])) <= 0.06
+                        for d in checked))
 
     wait_for(at_equilibrium, f"a stability readout of the equilibrium of posture {posture}, {effort} effort",
-             lambda: shown(page, "Status", "Simulated time", "State", "MRE"))
+             lambda: shown(page, "Status", "Simulated time", "State", "MRE", *checked))
     text = page_text(page)
     assert f"posture {posture}, {effort} effort: at the equilibrium state" in text
     assert "Status: paused" in text
-    for d in ("mcp3_flexion", "pm3_flexion", "md3_flexion"):  # the state is the equilibrium's
+    for d in checked:  # the state is the equilibrium's
         assert readout(page, d, text) == pytest.approx(np.degrees(x[viewer_model.dof_names.index(d)]), abs=0.06)
     mre = stability(linearize(viewer_model, x, u), viewer_model).mre
     assert readout(page, "MRE", text) == pytest.approx(mre, rel=1e-3, abs=1e-3)

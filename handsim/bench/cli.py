@@ -109,7 +109,7 @@ def main(argv=None) -> int:
     p.add_argument("--quiet", action="store_true", help="no progress messages on stderr")
     p.add_argument("--with", dest="extras", default="",
                    help="also run, comma-separated: stream (EMG streaming cost and LSL latency, about a minute), "
-                        "opensim (OpenSim beside handsim on the paper's test, about 13 minutes; with --quick "
+                        "opensim (OpenSim beside handsim on the paper's test, about 15 minutes; with --quick "
                         "under a minute), sensitivity (model variants per second for the sensitivity study's "
                         "sample on 1 and 2 Dask workers, about a minute)")
     args = p.parse_args(argv)

@@ -30,12 +30,41 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--study", action="store_true", help="every variant against the visual delay (handsim.operator.study)")
     p.add_argument("--calibrate", action="store_true", help="only the one-DoF lambda_crit check at --delay")
     p.add_argument("--workers", type=int, default=2, help="study: worker processes (default 2)")
+    p.add_argument("--cocontraction", type=float, default=OperatorParams.cocontraction,
+                   help="mean channel activity of a balanced co-contraction (default 0)")
+    p.add_argument("--cocontraction-sweep", action="store_true",
+                   help=f"run the sequence at each co-contraction of {', '.join(f'{c:g}' for c in COCONTRACTION_SWEEP)} "
+                        "and write OUT/cocontraction.json")
     return p
+
+
+# the levels the default (no co-contraction) was chosen from (docs/operator.md)
+COCONTRACTION_SWEEP = (0.0, 0.02, 0.05, 0.1, 0.15, 0.2, 0.25)
+
+
+def sweep_cocontraction(s, seq, base: OperatorParams, seed: int, levels=COCONTRACTION_SWEEP) -> dict:
+    """The same sequence, seed and delay at each co-contraction level: successes per level and
+    which targets each completed."""
+    import dataclasses
+
+    from tqdm import tqdm
+
+    from handsim.operator import run
+    out = []
+    with tqdm(total=len(levels) * len(seq), desc="co-contraction sweep") as bar:
+        for c in levels:
+            params = dataclasses.replace(base, cocontraction=float(c))
+            trials = run.run_sequence(s, seq, params, seed=seed, progress=bar)
+            rows = [t.result.row() for t in trials]
+            out.append({"cocontraction": float(c), "trials": len(rows),
+                        "successes": sum(bool(r["success"]) for r in rows),
+                        "completed": [r["target"] for r in rows if r["success"]]})
+    return {"levels": out, "delay": base.delay, "seed": seed, "targets": [t.name for t in seq]}
 
 
 def main(argv=None) -> int:
     args = parser().parse_args(argv)
-    params = OperatorParams(delay=args.delay, noise_cv=args.noise)
+    params = OperatorParams(delay=args.delay, noise_cv=args.noise, cocontraction=args.cocontraction)
     if args.calibrate:
         for adapted in (True, False):
             c = calibration.lambda_crit(params, seed=args.seed, adapted=adapted)
@@ -55,7 +84,7 @@ def main(argv=None) -> int:
     from tqdm import tqdm
 
     from handsim.model.file import ModelFileError
-    from handsim.operator import run, scoring
+    from handsim.operator import run
     try:
         s = run.setup(args.model, fmu=args.fmu)
     except (ModelFileError, FileNotFoundError) as e:
@@ -70,6 +99,18 @@ def main(argv=None) -> int:
         except targets.TargetFileError as e:
             print(f"handsim operator: {e}", file=sys.stderr)
             return 2
+        if args.cocontraction_sweep:
+            from handsim.atomic_file import write_text
+            doc = {"model": args.model, **sweep_cocontraction(s, seq, params, args.seed),
+                   "operator": params.to_dict()}
+            path = Path(args.out) / "cocontraction.json"
+            path.parent.mkdir(parents=True, exist_ok=True)
+            write_text(path, json.dumps(doc, indent=1) + "\n")
+            for lv in doc["levels"]:
+                print(f"co-contraction {lv['cocontraction']:g}: {lv['successes']}/{lv['trials']} "
+                      f"({', '.join(lv['completed']) or 'none'})")
+            print(f"wrote {path}")
+            return 0
         with tqdm(total=len(seq), desc="TAC trials") as bar:
             trials = run.run_sequence(s, seq, params, seed=args.seed, progress=bar)
         meta = {"model": args.model, "targets": args.targets if args.targets in targets.SEQUENCES else Path(args.targets).name,

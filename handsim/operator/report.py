@@ -190,3 +190,25 @@ def success_summary(doc: dict, delay: float | None = None, strength_ratio: tuple
             text += f": its muscles are {strength_ratio[0]:.1f}-{strength_ratio[1]:.1f} times stronger, the source F_max"
         text += ")"
     return text + "."
+
+
+def cocontraction_note(sweep: dict | None) -> str:
+    """`handsim operator --cocontraction-sweep`'s result in a sentence: how many targets each
+    co-contraction level completed, and what the default (none) misses that a level completes."""
+    if not sweep:
+        return "(no co-contraction sweep committed)"
+    levels = sweep["levels"]
+    base = next((lv for lv in levels if lv["cocontraction"] == 0.0), None)
+    best = max(levels, key=lambda lv: (lv["successes"], -lv["cocontraction"]))
+    per = ", ".join(f"{lv['cocontraction']:g}: {lv['successes']}" for lv in levels)
+    text = (f"On the {len(sweep['targets'])}-target sequence at {sweep['delay'] * 1e3:.0f} ms (seed {sweep['seed']}), "
+            f"targets completed at each co-contraction c0: {per}")
+    if base is not None:
+        gained = sorted({t for lv in levels for t in lv["completed"]} - set(base["completed"]))
+        for t in gained:
+            at = [f"{lv['cocontraction']:g}" for lv in levels if t in lv["completed"]]
+            text += (f"; {t}, missed without co-contraction, is completed at c0 "
+                     + (", ".join(at[:-1]) + f" and {at[-1]}" if len(at) > 1 else at[0]))
+        text += ("; no level completes more targets than c0 = 0" if best["successes"] <= base["successes"]
+                 else f"; c0 = {best['cocontraction']:g} completes the most")
+    return text + "."
