@@ -39,7 +39,9 @@ RESULTS_DIR = REPO_DIR / "docs" / "results"
 SECTIONS = ("paper-table", "paper-findings", "intrinsic-answer", "performance-table", "performance-notes",
             "stream-table", "opensim-table", "sensitivity-bench-table", "study-table", "joint-curves-table",
             "passive-joints-table", "passive-joints-summary", "stability-moved", "tendon-slack-table",
-            "tendon-slack-findings", "srs-findings", "srs-stiffness-findings", "sensitivity-findings", "embedded-table", "specific-tension-table",
+            "tendon-slack-findings", "srs-findings", "srs-stiffness-findings", "sensitivity-findings", "embedded-table",
+            "float32-passive-start", "float32-paper-table", "float32-steps", "float32-jacobian-table",
+            "float32-processors-table", "specific-tension-table",
             "operator-calibration-table", "operator-completion-table", "operator-one-motion-table",
             "operator-targets-table", "operator-findings", "operator-check", "operator-study-notes",
             "operator-postures-note", "operator-success-summary", "operator-cocontraction",
@@ -47,7 +49,8 @@ SECTIONS = ("paper-table", "paper-findings", "intrinsic-answer", "performance-ta
 # each page (relative to the repository) and the generated sections it carries; every section is on
 # at least one page, and a section may be on several (the front page and its topic's page)
 PAGES = {"README.md": ("paper-table", "paper-findings", "performance-table", "embedded-table"),
-         "docs/embedded.md": ("embedded-table",),
+         "docs/embedded.md": ("embedded-table", "float32-passive-start", "float32-paper-table", "float32-steps",
+                              "float32-jacobian-table", "float32-processors-table"),
          "docs/performance.md": ("performance-table", "performance-notes"),
          "docs/studies.md": ("stability-moved", "srs-findings", "srs-stiffness-findings", "sensitivity-findings",
                              "intrinsic-answer", "sensitivity-bench-table", "study-table",
@@ -418,6 +421,12 @@ def study_table(s: dict) -> list[str]:
             f"{s['failed_samples']} of {s['morris_samples']} Morris samples kept none."]
 
 
+def _float32(table: str, figures: dict) -> str:
+    from handsim.embedded import float32_tables
+    res = figures.get("embedded_float32")
+    return getattr(float32_tables, table)(res) if res else "(no single-precision study committed)"
+
+
 def embedded_table(result) -> str:
     from handsim.embedded.__main__ import table
     return table(result) if result else "(no embedded study committed)"
@@ -473,6 +482,8 @@ RESULTS = (
     ResultFile("tendon_slack", "--tendon-slack",
                "python -m handsim.studies.tendon_slack --json's file (build/tendon_slack.json)"),
     ResultFile("embedded", "--embedded", "python -m handsim.embedded --study's file (build/embedded/embedded.json)"),
+    ResultFile("embedded_float32", "--embedded-float32",
+               "python -m handsim.embedded --float32's file (build/embedded/embedded_float32.json)"),
     ResultFile("specific_tension", "--specific-tension",
                "handsim strength's specific_tension.json (build/strength/hand24/specific_tension.json)"),
     ResultFile("strength_calibration", "--strength-calibration",
@@ -504,6 +515,11 @@ BUILDERS = {
     "srs-stiffness-findings": lambda f: srs_stiffness_findings(),
     "sensitivity-findings": lambda f: sensitivity_findings(),
     "embedded-table": lambda f: embedded_table(f.get("embedded")),
+    "float32-passive-start": lambda f: _float32("passive_start", f),
+    "float32-paper-table": lambda f: _float32("paper_table", f),
+    "float32-steps": lambda f: _float32("steps", f),
+    "float32-jacobian-table": lambda f: _float32("jacobian_table", f),
+    "float32-processors-table": lambda f: _float32("processors_table", f),
     "specific-tension-table": lambda f: specific_tension_table(f.get("specific_tension")),
     "strength-calibration-table": lambda f: strength_calibration_table(f.get("strength_calibration")),
     "operator-calibration-table": lambda f: _operator("calibration_table", f),

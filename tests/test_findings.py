@@ -95,3 +95,19 @@ def test_cocontraction_note_follows_the_sweep():
     text = operator_report.cocontraction_note(changed)
     assert f"c0 = {top['cocontraction']:g} completes the most." in text
     assert operator_report.cocontraction_note(None).startswith("(no co-contraction sweep")
+
+
+def test_float32_tables_follow_the_study():
+    from handsim.embedded import float32_tables
+
+    res = _load("embedded_float32.json")
+    table = float32_tables.paper_table(res)
+    assert table.count("\n") == 1 + sum(len(e["paper_test"]) for e in res["models"].values())
+    changed = copy.deepcopy(res)
+    p = changed["models"]["hand24"]["paper_test"][0]
+    p.pop("float32_vs_float64")
+    p["float64_error"], p["float32_error"] = -6, None
+    assert "double refused (HS_ERR_DIVERGED), float ran" in float32_tables.paper_table(changed)
+    rows = float32_tables.processors_table(res).splitlines()[2:]
+    assert [r.split(" | ")[0].lstrip("| ") for r in rows] == [label for _, label in float32_tables.TARGETS]
+    assert "bit for bit the float build here" in rows[1]

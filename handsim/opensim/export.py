@@ -74,8 +74,10 @@ MUSCLE_MODEL_DIFFERENCES = {
                       "T_deact / (0.5 + 1.5 a) falling; Chadwick (eq 3): (u/T_act + (1-u)/T_deact)(u - a). Both "
                       "time constants carry over.",
         "pennation": "both keep the fibre's thickness constant; Millard limits pennation to acos(0.1) (84 deg).",
-        "floors": "handsim's tendon has a one-sided softplus floor (k_lin = 10 N/m) and its fibre a k_lin linear "
-                  "term: forces under 0.01 N that Millard's curves do not have.",
+        "floors": "handsim's tendon has a one-sided softplus floor (k_lin = 10 N/m, 7 mN at slack) and its fibre a "
+                  "linear term (k_lin times the fibre's stretch beyond PEE_slack, in metres), both small against the "
+                  "quadratic elements, that Millard's curves do not have (the relaxed-force comparison includes "
+                  "them on handsim's side).",
         "damping": _DAMPING,
     },
     "degroote": {
