@@ -518,7 +518,8 @@ def study(models=("hand24", "hand37"), h: float = 0.003, embedded_duration: floa
 
 
 def summary(result: dict) -> str:
-    """The study's figures as text (what docs/embedded.md quotes)."""
+    """The study's figures as the command prints them (docs/embedded.md shows them through
+    handsim.embedded.float32_tables)."""
     lines = []
     for name, e in result["models"].items():
         eq = e["equilibrium"]
