@@ -45,7 +45,7 @@ SECTIONS = ("paper-table", "paper-findings", "intrinsic-answer", "performance-ta
             "operator-calibration-table", "operator-completion-table", "operator-one-motion-table",
             "operator-targets-table", "operator-findings", "operator-check", "operator-study-notes",
             "operator-postures-note", "operator-success-summary", "operator-cocontraction",
-            "strength-calibration-table")
+            "strength-calibration-table", "strength-calibration-findings")
 # each page (relative to the repository) and the generated sections it carries; every section is on
 # at least one page, and a section may be on several (the front page and its topic's page)
 PAGES = {"README.md": ("paper-table", "paper-findings", "performance-table", "embedded-table"),
@@ -58,7 +58,8 @@ PAGES = {"README.md": ("paper-table", "paper-findings", "performance-table", "em
                              "tendon-slack-findings"),
          "docs/streaming.md": ("stream-table",),
          "docs/opensim.md": ("opensim-table",),
-         "docs/model.md": ("joint-curves-table", "specific-tension-table", "strength-calibration-table"),
+         "docs/model.md": ("joint-curves-table", "specific-tension-table", "strength-calibration-findings",
+                           "strength-calibration-table"),
          "docs/operator.md": ("operator-calibration-table", "operator-check", "operator-completion-table",
                               "operator-one-motion-table", "operator-targets-table", "operator-findings",
                               "operator-study-notes", "operator-postures-note", "operator-success-summary",
@@ -437,6 +438,20 @@ def specific_tension_table(result) -> str:
     return markdown(result) if result else "(no specific-tension study committed)"
 
 
+def _source_sigma() -> tuple[float, float]:
+    """hand24's source F_max over its PCSA (N/cm2), min and max, from the model file."""
+    from handsim.model import read_model_file
+    spec, _ = read_model_file("hand24")
+    r = [m["calibrated"]["f_max"]["source_value"] / m["calibrated"]["f_max"]["pcsa_cm2"] for m in spec["muscles"]
+         if "f_max" in m.get("calibrated", {})]
+    return min(r), max(r)
+
+
+def strength_calibration_findings(result) -> str:
+    from handsim.studies.strength_calibration import findings
+    return findings(result, _source_sigma()) if result else "(no strength-calibration study committed)"
+
+
 def strength_calibration_table(result) -> str:
     from handsim.studies.strength_calibration import table
     return table(result) if result else "(no strength-calibration study committed)"
@@ -522,6 +537,7 @@ BUILDERS = {
     "float32-processors-table": lambda f: _float32("processors_table", f),
     "specific-tension-table": lambda f: specific_tension_table(f.get("specific_tension")),
     "strength-calibration-table": lambda f: strength_calibration_table(f.get("strength_calibration")),
+    "strength-calibration-findings": lambda f: strength_calibration_findings(f.get("strength_calibration")),
     "operator-calibration-table": lambda f: _operator("calibration_table", f),
     "operator-completion-table": lambda f: _operator("completion_table", f),
     "operator-one-motion-table": lambda f: _operator("completion_table", f, one_motion=True),

@@ -111,3 +111,16 @@ def test_float32_tables_follow_the_study():
     rows = float32_tables.processors_table(res).splitlines()[2:]
     assert [r.split(" | ")[0].lstrip("| ") for r in rows] == [label for _, label in float32_tables.TARGETS]
     assert "bit for bit the float build here" in rows[1]
+
+
+def test_strength_calibration_findings_follow_the_grid():
+    from handsim.studies import strength_calibration
+
+    res = _load("strength_calibration.json")
+    text = strength_calibration.findings(res, (88.0, 248.0))
+    first = next(r for r in res["rows"] if r["feasible"])
+    assert f"Below {first['sigma']:g} N/cm2 the tendon-slack calibration is impossible" in text
+    assert "imply 88-248 N/cm2" in text
+    changed = copy.deepcopy(res)
+    changed["current"]["wrist"]["ulnar_deviation_all"] = changed["current"]["delp"]["ulnar_deviation_all"]["mean"] + 1.0
+    assert "the ulnar +1.0." in strength_calibration.findings(changed)

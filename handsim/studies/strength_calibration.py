@@ -128,6 +128,35 @@ def scan(model_name: str = "hand24", sigmas=SIGMA_GRID, progress: bool = True) -
             "current": measure(spec), "rows": rows, "interval": interval(rows)}
 
 
+def findings(res: dict, source_sigma: tuple[float, float] | None = None) -> str:
+    """The study's findings in sentences, every number from `res`; `source_sigma` (min, max of
+    the source F_max over PCSA) says how far the source values lie from the published range."""
+    rows = res["rows"]
+    ok = [r for r in rows if r["feasible"]]
+    refused = [r for r in rows if not r["feasible"]]
+    out = []
+    if source_sigma:
+        lo, hi = res["published_range_N_per_cm2"]
+        out.append(f"The source F_max imply {source_sigma[0]:.0f}-{source_sigma[1]:.0f} N/cm2 of PCSA, against the "
+                   f"published {lo:g}-{hi:g} N/cm2.")
+    if refused and ok:
+        out.append(f"Below {ok[0]['sigma']:g} N/cm2 the tendon-slack calibration is impossible ({refused[-1]['refused']}).")
+    iv = res.get("interval") or {}
+    if iv.get("low") is not None:
+        band = f"{iv['low']:g}" if iv["low"] == iv["high"] else f"{iv['low']:g}-{iv['high']:g}"
+        out.append(f"All four all-muscle wrist moments lie within Delp et al.'s observed ranges at {band} N/cm2 of the "
+                   f"grid; the derivation uses {iv['chosen']:g}.")
+    cur = res["current"]
+    w, delp = cur["wrist"], cur["delp"]
+    r, u = "radial_deviation_all", "ulnar_deviation_all"
+    out.append(f"There the radial moment is {w[r] - delp[r]['mean']:+.1f} N m from Delp's mean and the ulnar "
+               f"{w[u] - delp[u]['mean']:+.1f}.")
+    if len(ok) > 1:
+        out.append(f"Tenodesis (min finger) goes from {ok[0]['tenodesis_min_deg']:.1f} deg at {ok[0]['sigma']:g} to "
+                   f"{ok[-1]['tenodesis_min_deg']:.1f} deg at {ok[-1]['sigma']:g} N/cm2.")
+    return " ".join(out)
+
+
 def table(res: dict) -> str:
     """The scan as markdown: one row per sigma, then the interval and the chosen sigma."""
     delp = res["current"]["delp"]
