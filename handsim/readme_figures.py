@@ -438,15 +438,6 @@ def specific_tension_table(result) -> str:
     return markdown(result) if result else "(no specific-tension study committed)"
 
 
-def _source_sigma() -> tuple[float, float]:
-    """hand24's source F_max over its PCSA (N/cm2), min and max, from the model file."""
-    from handsim.model import read_model_file
-    spec, _ = read_model_file("hand24")
-    r = [m["calibrated"]["f_max"]["source_value"] / m["calibrated"]["f_max"]["pcsa_cm2"] for m in spec["muscles"]
-         if "f_max" in m.get("calibrated", {})]
-    return min(r), max(r)
-
-
 def strength_calibration_findings(result) -> str:
     from handsim.studies.strength_calibration import findings
     return findings(result, _source_sigma()) if result else "(no strength-calibration study committed)"
@@ -551,17 +542,27 @@ BUILDERS = {
 }
 
 
-def _source_strength_ratios() -> list[float]:
-    """hand24's source F_max over its calibrated F_max (handsim.derive.specific_tension), per
-    calibrated muscle."""
+def _source_f_max() -> list[dict]:
+    """hand24's calibrated F_max blocks (handsim.derive.specific_tension: the source value, its
+    PCSA), each with the model's F_max as "value"."""
     from handsim.model import read_model_file
     spec, _ = read_model_file("hand24")
-    return [m["calibrated"]["f_max"]["source_value"] / m["f_max"] for m in spec["muscles"]
-            if "f_max" in m.get("calibrated", {})]
+    return [m["calibrated"]["f_max"] for m in spec["muscles"] if "f_max" in m.get("calibrated", {})]
+
+
+def _source_strength_ratios() -> list[float]:
+    """hand24's source F_max over its calibrated F_max, per calibrated muscle."""
+    return [c["source_value"] / c["value"] for c in _source_f_max()]
 
 
 def _source_strength_ratio() -> tuple[float, float]:
     r = _source_strength_ratios()
+    return min(r), max(r)
+
+
+def _source_sigma() -> tuple[float, float]:
+    """hand24's source F_max over its PCSA (N/cm2), min and max."""
+    r = [c["source_value"] / c["pcsa_cm2"] for c in _source_f_max()]
     return min(r), max(r)
 
 

@@ -51,14 +51,15 @@ def findings(summary: dict) -> str:
     damping_mu = max(n_unstable["mu_star"][names.index(g)] for g in damping) if damping else 0.0
     curves = [g for g in names if g.startswith("curve:")]
     best_curve = min(curves, key=lambda g: morris_rank(summary, "mre_max", g)) if curves else None
-    kept = summary["baseline"] and len(summary["baseline"]["labels"]) - summary["morris_failures"]["mean_lost_equilibria"]
+    n_eq = len(summary["baseline"]["labels"])
+    kept = n_eq - summary["morris_failures"]["mean_lost_equilibria"]
     parts = []
     if "damping:thumb" in names:
         parts.append(f"the thumb's damping ranks {_ordinal(morris_rank(summary, 'mre_max', 'damping:thumb'))} of "
                      f"{groups} by Morris mu* for the largest MRE")
     parts.append("no damping group moves the number of unstable eigenvalues at all (mu* 0)" if damping_mu == 0
                  else f"the damping groups move the number of unstable eigenvalues by mu* {damping_mu:.2g} at most")
-    text = (", ".join(parts) + f", and a sample keeps {kept:.1f} of {len(summary['baseline']['labels'])}.")
+    text = (", ".join(parts) + f", and a sample keeps {kept:.1f} of {n_eq}.")
     if best_curve:
         st = sobol_total(summary, "mre_max", best_curve)
         who = best_curve.split(":")[1]
