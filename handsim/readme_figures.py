@@ -233,13 +233,18 @@ def srs_findings() -> str:
 
 def sensitivity_findings() -> str:
     """The committed sensitivity study's run and findings (docs/results/sensitivity/summary.json)."""
-    from handsim.studies.sensitivity.findings import findings, run_line
+    from handsim.studies.sensitivity.findings import findings, paper_comparison, run_line
     try:
         res = json.loads((RESULTS_DIR / "sensitivity" / "summary.json").read_text())
     except (OSError, json.JSONDecodeError):
         return "(no sensitivity study committed)"
     text = findings(res)
-    return f"- The run: {run_line(res)}.\n- {text[:1].upper()}{text[1:]}"
+    out = f"- The run: {run_line(res)}.\n- {text[:1].upper()}{text[1:]}"
+    try:        # the same study on the paper's eq-2 joints, where it was committed
+        paper = json.loads((RESULTS_DIR / "sensitivity_paper" / "summary.json").read_text())
+    except (OSError, json.JSONDecodeError):
+        return out
+    return out + f"\n- {paper_comparison(paper)} Its run: {run_line(paper)}."
 
 
 def srs_stiffness_findings() -> str:

@@ -82,6 +82,16 @@ def test_sensitivity_findings_follow_the_ranks():
     m = changed["morris"]["mre_max"]
     m["mu_star"][m["names"].index("damping:thumb")] = max(m["mu_star"]) + 1.0
     assert "the thumb's damping ranks first of 88" in findings.findings(changed)
+    paper = _load("sensitivity_paper/summary.json")
+    assert paper["model"] == "hand24-paper"
+    text = findings.paper_comparison(paper)
+    rank = findings.morris_rank(paper, "mre_max", "damping:thumb")
+    kept, n_eq = findings.kept_equilibria(paper)
+    assert f"the thumb's damping ranks {findings._ordinal(rank)} of {paper['groups']}" in text
+    assert text.endswith(f"a sample keeps {kept:.1f} of {n_eq} equilibria.")
+    changed = copy.deepcopy(paper)
+    changed["morris_failures"]["mean_lost_equilibria"] = n_eq - 0.5
+    assert findings.paper_comparison(changed).endswith(f"a sample keeps 0.5 of {n_eq} equilibria.")
     assert [findings._ordinal(n) for n in (2, 11, 12, 21, 69, 103)] == ["second", "11th", "12th", "21st", "69th", "103rd"]
 
 
@@ -124,3 +134,12 @@ def test_strength_calibration_findings_follow_the_grid():
     changed = copy.deepcopy(res)
     changed["current"]["wrist"]["ulnar_deviation_all"] = changed["current"]["delp"]["ulnar_deviation_all"]["mean"] + 1.0
     assert "the ulnar +1.0." in strength_calibration.findings(changed)
+    src = res["source"]
+    assert src["feasible"]
+    w = [src["wrist"][t] for t in strength_calibration.WRIST_TESTS]
+    assert ("would be " + ", ".join(f"{v:.1f}" for v in w) + " N m") in text
+    changed["source"]["wrist"]["wrist_flexion_all"] = 3 * changed["source"]["delp"]["wrist_flexion_all"]["mean"]
+    assert "up to 3.0 times too strong" in strength_calibration.findings(changed)
+    changed["source"] = {"feasible": False, "refused": "EDCI: no tendon slack", "within": {}}
+    assert "With the source F_max the tendon-slack calibration refuses (EDCI: no tendon slack)" in \
+        strength_calibration.findings(changed)

@@ -34,7 +34,8 @@ def test_sigmas_outside_the_published_range_or_not_increasing_are_refused():
 def test_a_weak_sigma_is_refused_by_the_tendon_calibration_and_the_committed_choice_holds():
     """Below the threshold the derivation cannot calibrate the weakest extensors (named); at the
     committed chosen sigma every wrist moment lies within Delp et al.'s range, the model file
-    (derived at that sigma) gives the same moments, and the table the page shows says so."""
+    (derived at that sigma) gives the same moments, and the table the page shows says so; the
+    source F_max give the committed, too strong, moments."""
     from handsim.readme_figures import RESULTS_DIR
     committed = json.loads((RESULTS_DIR / "strength_calibration.json").read_text())
     chosen = committed["interval"]["chosen"]
@@ -47,3 +48,7 @@ def test_a_weak_sigma_is_refused_by_the_tendon_calibration_and_the_committed_cho
     assert all(res["current"]["within"].values())              # the model file: derived at the choice
     assert res["current"]["wrist"] == pytest.approx(ok["wrist"], abs=1e-6)
     assert f"nearest its middle: {chosen:g} N/cm2" in sc.table(committed)
+    # the source F_max (tendons derived again for them): the committed figures, too strong
+    assert res["source"]["feasible"]
+    assert res["source"]["wrist"] == pytest.approx(committed["source"]["wrist"], abs=1e-6)
+    assert not all(res["source"]["within"].values())

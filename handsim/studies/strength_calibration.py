@@ -93,7 +93,24 @@ def interval(rows: list[dict]) -> dict:
     return {"low": lo, "high": hi, "chosen": chosen}
 
 
-def scan(model_name: str = "hand24", sigmas=SIGMA_GRID, progress: bool = True) -> dict:
+def source_row(spec: dict) -> dict:
+    """The strength with the source F_max (those the calibration replaced, kept in each muscle's
+    `calibrated` block) and the tendons and joint curves derived again for them: how strong the
+    hand would be without the specific-tension calibration."""
+    from handsim.derive.tendon_slack import SlackCalibrationError
+    from handsim.model.file import uncalibrated
+    from handsim.studies.tendon_slack import calibrated_model_spec
+
+    try:
+        src = calibrated_model_spec(uncalibrated(spec, ("f_max",)), None)
+    except SlackCalibrationError as exc:
+        return {"feasible": False, "refused": str(exc), "within": {}}
+    return {"feasible": True, "refused": None, **measure(src)}
+
+
+def scan(model_name: str = "hand24", sigmas=SIGMA_GRID, progress: bool = True, with_source: bool = True) -> dict:
+    """The strength for each sigma of the grid, of the model file and (`with_source`) of the
+    source F_max."""
     from handsim.derive.tendon_slack import SlackCalibrationError
     from handsim.model import Model
     from handsim.model.file import read_model_file
@@ -125,7 +142,7 @@ def scan(model_name: str = "hand24", sigmas=SIGMA_GRID, progress: bool = True) -
     return {"model": model.name, "sigmas_N_per_cm2": sigmas, "published_range_N_per_cm2": [lo_pub, hi_pub],
             "pcsa_source": data["pcsa_source"]["short"],
             "without_pcsa": [m for m in model.muscle_names if m not in pcsa],
-            "current": measure(spec), "rows": rows, "interval": interval(rows)}
+            "current": measure(spec), "source": source_row(spec) if with_source else None, "rows": rows, "interval": interval(rows)}
 
 
 def findings(res: dict, source_sigma: tuple[float, float] | None = None) -> str:
@@ -139,6 +156,17 @@ def findings(res: dict, source_sigma: tuple[float, float] | None = None) -> str:
         lo, hi = res["published_range_N_per_cm2"]
         out.append(f"The source F_max imply {source_sigma[0]:.0f}-{source_sigma[1]:.0f} N/cm2 of PCSA, against the "
                    f"published {lo:g}-{hi:g} N/cm2.")
+    src = res.get("source")
+    if src and src["feasible"]:
+        w, delp = src["wrist"], src["delp"]
+        ratio = max(w[t] / delp[t]["mean"] for t in WRIST_TESTS)
+        out.append("With the source F_max and the tendons and joint curves derived again for them, the all-muscle "
+                   "wrist moments (flexion, extension, radial and ulnar deviation) would be "
+                   + ", ".join(f"{w[t]:.1f}" for t in WRIST_TESTS) + " N m against Delp et al.'s means of "
+                   + ", ".join(f"{delp[t]['mean']:.1f}" for t in WRIST_TESTS)
+                   + f": up to {ratio:.1f} times too strong.")
+    elif src:
+        out.append(f"With the source F_max the tendon-slack calibration refuses ({src['refused']}).")
     if refused and ok:
         out.append(f"Below {ok[0]['sigma']:g} N/cm2 the tendon-slack calibration is impossible ({refused[-1]['refused']}).")
     iv = res.get("interval") or {}
@@ -174,6 +202,12 @@ def table(res: dict) -> str:
     cur = res["current"]
     lines.append(f"| the model file's F_max | {cells(cur)} | {'yes' if all(cur['within'].values()) else 'no'} | "
                  f"{cur['grip_N']:.1f} | {cur['tenodesis_min_deg']:.1f} |")
+    src = res.get("source")
+    if src and src["feasible"]:
+        lines.append(f"| the source F_max | {cells(src)} | {'yes' if all(src['within'].values()) else 'no'} | "
+                     f"{src['grip_N']:.1f} | {src['tenodesis_min_deg']:.1f} |")
+    elif src:
+        lines.append(f"| the source F_max | the tendon-slack calibration refuses: {src['refused']} |" + " |" * 6)
     for r in res["rows"]:
         if not r["feasible"]:
             lines.append(f"| {r['sigma']:g} | the tendon-slack calibration refuses: {r['refused']} |" + " |" * 6)

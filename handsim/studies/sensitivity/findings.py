@@ -51,8 +51,7 @@ def findings(summary: dict) -> str:
     damping_mu = max(n_unstable["mu_star"][names.index(g)] for g in damping) if damping else 0.0
     curves = [g for g in names if g.startswith("curve:")]
     best_curve = min(curves, key=lambda g: morris_rank(summary, "mre_max", g)) if curves else None
-    n_eq = len(summary["baseline"]["labels"])
-    kept = n_eq - summary["morris_failures"]["mean_lost_equilibria"]
+    kept, n_eq = kept_equilibria(summary)
     parts = []
     if "damping:thumb" in names:
         parts.append(f"the thumb's damping ranks {_ordinal(morris_rank(summary, 'mre_max', 'damping:thumb'))} of "
@@ -72,3 +71,29 @@ def findings(summary: dict) -> str:
         text += (f" The wrist's damping ranks {_ordinal(morris_rank(summary, 'mre_max', 'damping:wrist'))} by Morris "
                  f"mu* for the largest MRE" + (f", Sobol ST {st[0]:.2f} +- {st[1]:.2f}" if st else "") + ".")
     return text
+
+
+def kept_equilibria(summary: dict) -> tuple[float, int]:
+    """How many of the baseline's equilibria a Morris sample keeps on average, of how many."""
+    n_eq = len(summary["baseline"]["labels"])
+    return n_eq - summary["morris_failures"]["mean_lost_equilibria"], n_eq
+
+
+def paper_comparison(paper: dict) -> str:
+    """The same study on the paper's model (its eq-2 joints): where the thumb's damping ranks
+    there, its Sobol total index, and how many equilibria a sample keeps."""
+    groups = paper["groups"]
+    kept, n_eq = kept_equilibria(paper)
+    c = paper["config"]
+    text = (f"The same study on the paper's model ({paper['model']}: eq-2 joints, source tendon slack and F_max; "
+            f"{groups} groups, r = {c['morris_trajectories']}, N = {c['sobol_n']}): ")
+    names = paper["morris"]["mre_max"]["names"]
+    if "damping:thumb" in names:
+        st = sobol_total(paper, "mre_max", "damping:thumb")
+        text += (f"the thumb's damping ranks {_ordinal(morris_rank(paper, 'mre_max', 'damping:thumb'))} of {groups} "
+                 f"by Morris mu* for the largest MRE" + (f", Sobol ST {st[0]:.2f} +- {st[1]:.2f}" if st else "")
+                 + ", ")
+    m = paper["morris"]["mre_max"]
+    top = m["names"][int(np.argmax(m["mu_star"]))]
+    return text + (f"the group that moves it most is {top.replace(':', ' of ')}, and a sample keeps {kept:.1f} of "
+                   f"{n_eq} equilibria.")
