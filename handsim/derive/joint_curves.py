@@ -28,9 +28,14 @@ set with its quote, address and how far it was checked):
   "near zero in the central 150 deg of motion" (0.5 N m at 90 deg flexion, 1.2 N m at 90 deg
   extension): the model's +-45 deg flexion range lies inside that central span, so the wrist
   gets no curve and keeps the weak eq-2 spring (its total passive moment is checked against
-  that corridor in the tests). Deviation has no usable static data (the ulnar value has no
-  angle). MCP abduction has none at all (Becker & Mote 1990 give no numbers): the paper's
-  0.1 N m/rad spring stays, stated as assumed.
+  that corridor in the tests). Deviation has no usable static data: Delp et al.'s moment is
+  near zero from radial deviation to neutral and reaches 0.9 N m "in full ulnar deviation",
+  an angle they do not give; the model's range (myo-sim's deviation_r: 10 deg ulnar to 25 deg
+  radial, positive radial) stops well short of full ulnar deviation (about 30-40 deg of active
+  range in the textbook of the passive-joint collection), and how the moment rises between
+  neutral and there is not given, so no curve can be fitted. MCP abduction has none at all
+  (Becker & Mote 1990 give no numbers): the paper's 0.1 N m/rad spring stays, stated as
+  assumed.
 - Damping is the paper's everywhere: the published values found are secondary (index MCP,
   PIP, DIP 0.0142, 0.0105, 0.0081 N m s/rad, Kamper 2002 via myo_sim, against 0.01 here;
   wrist 0.028 against 0.1 here) and enter the sensitivity study's ranges instead.
