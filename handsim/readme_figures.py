@@ -233,18 +233,21 @@ def srs_findings() -> str:
 
 def sensitivity_findings() -> str:
     """The committed sensitivity study's run and findings (docs/results/sensitivity/summary.json)."""
-    from handsim.studies.sensitivity.findings import findings, paper_comparison, run_line
+    from handsim.studies.sensitivity.findings import findings, paper_comparison, run_line, spread_finding
     try:
         res = json.loads((RESULTS_DIR / "sensitivity" / "summary.json").read_text())
     except (OSError, json.JSONDecodeError):
         return "(no sensitivity study committed)"
     text = findings(res)
     out = f"- The run: {run_line(res)}.\n- {text[:1].upper()}{text[1:]}"
+    if spread_finding(res):
+        out += f"\n- {spread_finding(res)}"
     try:        # the same study on the paper's eq-2 joints, where it was committed
         paper = json.loads((RESULTS_DIR / "sensitivity_paper" / "summary.json").read_text())
     except (OSError, json.JSONDecodeError):
         return out
-    return out + f"\n- {paper_comparison(paper)} Its run: {run_line(paper)}."
+    out += f"\n- {paper_comparison(paper)} Its run: {run_line(paper)}."
+    return out + (f" {spread_finding(paper)}" if spread_finding(paper) else "")
 
 
 def srs_stiffness_findings() -> str:
@@ -422,9 +425,9 @@ def study_table(s: dict) -> list[str]:
     return _table(["outcome", "driven most by", "index"], rows) + [
         "", f"{s['model']}, seed {s['seed']}, {s['groups']} parameter groups: {n} samples, "
             f"{s['seconds_per_sample']:.3f} s per sample on a worker, {s['wall_s'] / 60:.1f} min wall. "
-            f"Under the same excitations a sample kept on average "
-            f"{s['n_equilibria'] - s['mean_lost_equilibria']:.1f} of the {s['n_equilibria']} equilibria; "
-            f"{s['failed_samples']} of {s['morris_samples']} Morris samples kept none."]
+            f"Under the same excitations a sample found an equilibrium from "
+            f"{s['n_equilibria'] - s['mean_lost_equilibria']:.1f} of the {s['n_equilibria']} baseline ones on average "
+            f"(however far it moved); {s['failed_samples']} of {s['morris_samples']} Morris samples found none."]
 
 
 def _float32(table: str, figures: dict) -> str:

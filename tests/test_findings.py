@@ -82,16 +82,27 @@ def test_sensitivity_findings_follow_the_ranks():
     m = changed["morris"]["mre_max"]
     m["mu_star"][m["names"].index("damping:thumb")] = max(m["mu_star"]) + 1.0
     assert "the thumb's damping ranks first of 88" in findings.findings(changed)
+    spread = findings.spread_finding(summary)
+    k = max(range(8), key=lambda i: summary["baseline"]["mre"][i])
+    lb = summary["baseline"]["labels"][k]
+    d = summary["morris_mre_spread"][lb]
+    assert f"{lb} ({summary['baseline']['mre'][k]:.1f} 1/s), stays near in {d['near']} of {d['found']} samples" in spread
+    moved = copy.deepcopy(summary)
+    for e in moved["morris_mre_spread"].values():
+        e["near"] = e["found"]
+    text = findings.spread_finding(moved)
+    assert "(100.0%) stay within 10 deg at every joint" in text and "other postures" not in text
+    assert "other postures" in spread
     paper = _load("sensitivity_paper/summary.json")
     assert paper["model"] == "hand24-paper"
     text = findings.paper_comparison(paper)
     rank = findings.morris_rank(paper, "mre_max", "damping:thumb")
     kept, n_eq = findings.kept_equilibria(paper)
     assert f"the thumb's damping ranks {findings._ordinal(rank)} of {paper['groups']}" in text
-    assert text.endswith(f"a sample keeps {kept:.1f} of {n_eq} equilibria.")
+    assert text.endswith(f"a sample finds an equilibrium from {kept:.1f} of the {n_eq} baseline ones.")
     changed = copy.deepcopy(paper)
     changed["morris_failures"]["mean_lost_equilibria"] = n_eq - 0.5
-    assert findings.paper_comparison(changed).endswith(f"a sample keeps 0.5 of {n_eq} equilibria.")
+    assert findings.paper_comparison(changed).endswith(f"from 0.5 of the {n_eq} baseline ones.")
     assert [findings._ordinal(n) for n in (2, 11, 12, 21, 69, 103)] == ["second", "11th", "12th", "21st", "69th", "103rd"]
 
 

@@ -155,6 +155,18 @@ def test_hand_study_is_killed_and_resumes(client, tmp_path):
     for f in ("morris.png", "summary.md"):
         assert (out / f).stat().st_size > 1000
     assert summary["morris"]["mre_max"]["mu_star"] and summary["seconds_per_sample"] > 0
+    # each equilibrium's shift and MRE over the samples that found it, from the table itself
+    from handsim.studies.sensitivity.study import NEAR_DEG
+    for lb in summary["baseline"]["labels"]:
+        c = lb.replace("/", "_")
+        m = table.column(f"mre_{c}").to_numpy(zero_copy_only=False).astype(float)
+        sh = table.column(f"shift_{c}").to_numpy(zero_copy_only=False).astype(float)
+        ok = np.isfinite(m)
+        d = summary["morris_mre_spread"][lb]
+        assert d["found"] == ok.sum() and d["near"] == int(np.sum(sh[ok] <= NEAR_DEG))
+        assert d["median"] == pytest.approx(np.median(m[ok])) and d["stable_share"] == pytest.approx(np.mean(m[ok] < 0))
+        assert d["shift_median_deg"] == pytest.approx(np.median(sh[ok]))
+    assert "| shift median (95 %) |" in (out / "summary.md").read_text()
     # the paper report's section 8 from this summary names the top group
     from handsim.paper import report
     from handsim.studies.sensitivity.ranking import ranking

@@ -443,7 +443,7 @@ def sensitivity_section(res: dict, figs: dict) -> str:
             f"A global sensitivity study (`python -m handsim.studies.sensitivity`, seed {s['seed']}) on `{s['model']}` "
             f"(GUID `{s['guid']}`): {s['groups']} parameter groups ({s['resolution']} resolution), each a factor on "
             f"the model file's values: {ranges}. Per sample every baseline equilibrium's excitations are kept and "
-            "the variant's equilibrium is solved near the baseline state (the core's Newton iteration), then "
+            "the variant's equilibrium is solved from the baseline state (the core's Newton iteration), then "
             "linearised" + (" (--reoptimise: every equilibrium searched afresh)" if s.get("reoptimise") else "")
             + f"; the paper's test runs from the variant's passive start. Morris screening, "
             f"{cfg['morris_trajectories']} trajectories, over all groups; then Sobol (Saltelli) indices, N = "
@@ -465,6 +465,10 @@ def sensitivity_section(res: dict, figs: dict) -> str:
                     if (f.get("mean_lost_equilibria") or 0) > len(s["baseline"]["labels"]) / 2 else "")
                  + ". Undefined outcomes are replaced by "
                  "the mean of the defined ones before the analysis (which biases the indices towards zero).", ""]
+    from handsim.studies.sensitivity.findings import spread_finding
+    if spread_finding(s):
+        text += [spread_finding(s) + " (Newton's iteration starts from the baseline state, and nothing bounds how far "
+                 "it may go.)", ""]
     for key in s["outcomes"]:
         rows, how = _ranked(s, key, 8)
         if not rows:

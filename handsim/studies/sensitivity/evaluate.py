@@ -5,7 +5,9 @@ Per sample (the default, "the same control"): each baseline equilibrium's excita
 kept and the variant's equilibrium is solved from the baseline state by the core's Newton
 iteration (Model.static_equilibrium with a = u held), then linearised (paper eq 10):
 MRE, the number of unstable eigenvalues, the posture error against the posture's target.
-An equilibrium with no solution near the baseline is *lost* (counted; its columns NaN).
+An equilibrium for which that iteration finds no solution is *lost* (counted; its columns
+NaN); one it finds may lie far from the baseline (nothing bounds the iteration): its largest
+joint shift is stored, and the summary reports how far the equilibria moved.
 With ``reoptimise`` every equilibrium is searched afresh (handsim.equilibrium.equilibrium,
 both phases): about a thousand times the cost. The paper's test (excitations 0 -> 1 -> 0
 over 4 s, handsim.excitation.PaperTest) runs from the variant's passive start through the

@@ -58,7 +58,7 @@ def findings(summary: dict) -> str:
                      f"{groups} by Morris mu* for the largest MRE")
     parts.append("no damping group moves the number of unstable eigenvalues at all (mu* 0)" if damping_mu == 0
                  else f"the damping groups move the number of unstable eigenvalues by mu* {damping_mu:.2g} at most")
-    text = (", ".join(parts) + f", and a sample keeps {kept:.1f} of {n_eq}.")
+    text = (", ".join(parts) + f", and a sample finds an equilibrium from {kept:.1f} of the {n_eq} baseline ones.")
     if best_curve:
         st = sobol_total(summary, "mre_max", best_curve)
         who = best_curve.split(":")[1]
@@ -74,14 +74,14 @@ def findings(summary: dict) -> str:
 
 
 def kept_equilibria(summary: dict) -> tuple[float, int]:
-    """How many of the baseline's equilibria a Morris sample keeps on average, of how many."""
+    """From how many of the baseline's equilibria a Morris sample finds one on average, of how many."""
     n_eq = len(summary["baseline"]["labels"])
     return n_eq - summary["morris_failures"]["mean_lost_equilibria"], n_eq
 
 
 def paper_comparison(paper: dict) -> str:
     """The same study on the paper's model (its eq-2 joints): where the thumb's damping ranks
-    there, its Sobol total index, and how many equilibria a sample keeps."""
+    there, its Sobol total index, and from how many baseline equilibria a sample finds one."""
     groups = paper["groups"]
     kept, n_eq = kept_equilibria(paper)
     c = paper["config"]
@@ -95,5 +95,35 @@ def paper_comparison(paper: dict) -> str:
                  + ", ")
     m = paper["morris"]["mre_max"]
     top = m["names"][int(np.argmax(m["mu_star"]))]
-    return text + (f"the group that moves it most is {top.replace(':', ' of ')}, and a sample keeps {kept:.1f} of "
-                   f"{n_eq} equilibria.")
+    return text + (f"the group that moves it most is {top.replace(':', ' of ')}, and a sample finds an equilibrium "
+                   f"from {kept:.1f} of the {n_eq} baseline ones.")
+
+
+def spread_finding(summary: dict) -> str:
+    """How far the equilibria move over the Morris samples (each re-solved from the baseline
+    under its baseline excitations), and the baseline's fastest instability there."""
+    spread = summary.get("morris_mre_spread")
+    if not spread:
+        return ""
+    from handsim.studies.sensitivity.study import NEAR_DEG
+    labels, mres = summary["baseline"]["labels"], summary["baseline"]["mre"]
+    found = [spread[lb] for lb in labels if spread.get(lb)]
+    if not found:
+        return "No sample found an equilibrium from any baseline one."
+    n_found = sum(d["found"] for d in found)
+    n_near = sum(d["near"] for d in found)
+    n_near_stable = round(sum(d["near"] * d.get("near_stable_share", 0.0) for d in found))
+    share = n_near / n_found
+    shifts = [d["shift_median_deg"] for d in found]
+    text = (f"Under the same excitations the re-solved equilibria move: the median largest joint shift is "
+            f"{min(shifts):.0f}-{max(shifts):.0f} deg over the {len(labels)}, and {n_near} of the {n_found} "
+            f"equilibria found ({share:.1%}) stay within {NEAR_DEG:g} deg at every joint (the same posture), "
+            f"{n_near_stable} of those stable" + (": the stability outcomes above are mostly those of other postures."
+                                                  if share < 0.5 else "."))
+    k = int(np.argmax(mres))
+    d = spread.get(labels[k])
+    if d:
+        text += (f" The baseline's fastest instability, {labels[k]} ({mres[k]:.1f} 1/s), stays near in {d['near']} "
+                 f"of {d['found']} samples" + (f", with a median MRE of {d['near_median']:.1f} 1/s there"
+                                               if "near_median" in d else "") + ".")
+    return text

@@ -59,6 +59,37 @@ def _failures(table, labels) -> dict:
             "passive_start_share": (sum(1 for n in notes if not n) / len(notes)) if notes else None}
 
 
+# a re-solved equilibrium within this of the baseline one at every joint is the same posture
+# (the 10 deg per joint within which a posture counts as reached elsewhere in the project)
+NEAR_DEG = 10.0
+
+
+def _spread(table, labels) -> dict:
+    """Per baseline equilibrium, over the samples in which an equilibrium was found from it
+    (under its baseline excitations): how far it moved (median and 95th percentile of the
+    largest joint shift, and the share within NEAR_DEG at every joint, the same posture), and
+    its MRE (median, 5th and 95th percentiles, the share stable: MRE < 0), over all of those
+    samples and over the near ones alone."""
+    out = {}
+    for lb in labels:
+        c = lb.replace("/", "_")
+        m = table.column(f"mre_{c}").to_numpy(zero_copy_only=False).astype(float)
+        sh = table.column(f"shift_{c}").to_numpy(zero_copy_only=False).astype(float)
+        ok = np.isfinite(m) & np.isfinite(sh)
+        if not ok.any():
+            out[lb] = None
+            continue
+        m, sh = m[ok], sh[ok]
+        near = sh <= NEAR_DEG
+        d = {"found": int(m.size), "shift_median_deg": float(np.median(sh)), "shift_p95_deg": float(np.percentile(sh, 95)),
+             "near": int(near.sum()), "median": float(np.median(m)), "p5": float(np.percentile(m, 5)),
+             "p95": float(np.percentile(m, 95)), "stable_share": float(np.mean(m < 0.0))}
+        if near.any():
+            d.update({"near_median": float(np.median(m[near])), "near_stable_share": float(np.mean(m[near] < 0.0))})
+        out[lb] = d
+    return out
+
+
 def run_study(out, client, seed: int = 2017, morris_trajectories: int | None = None, sobol_n: int | None = None,
               top: int | None = None, quick: bool = False, reoptimise: bool = False, inject_failures=(),
               model_name: str = "hand24", progress: bool = True, stop_after: int | None = None) -> dict:
@@ -88,6 +119,7 @@ def run_study(out, client, seed: int = 2017, morris_trajectories: int | None = N
         return summary
     summary["morris"] = _outcomes(table, X, "morris", problem, seed, baseline)
     summary["morris_failures"] = _failures(table, baseline.labels)
+    summary["morris_mre_spread"] = _spread(table, baseline.labels)
     secs = table.column("seconds").to_numpy(zero_copy_only=False)
     chosen = select_top(summary["morris"], space.names, cfg["top"])
     summary["sobol_groups"] = chosen
@@ -161,10 +193,28 @@ def summary_markdown(s: dict) -> str:
     f = s.get("morris_failures", {})
     share = ", ".join(f"{k} {v:.0%}" for k, v in f.get("found_share", {}).items())
     lines += [f"Failed samples (Morris): {f.get('failed_samples')} of {f.get('samples')}; mean equilibria lost per "
-              f"sample: {f.get('mean_lost_equilibria')}; an equilibrium found near the baseline one in: {share}; a "
+              f"sample: {f.get('mean_lost_equilibria')}; an equilibrium found from the baseline one (however far it moved, "
+              f"below) in: {share}; a "
               f"passive start near the baseline's in {f.get('passive_start_share') or 0:.0%} of the samples "
               "(the paper's test runs only from there). Undefined outcomes are replaced by the mean of the defined "
               "ones before the analysis (biasing the indices towards zero).", ""]
+    spread = s.get("morris_mre_spread")
+    if spread:
+        lines += ["## each equilibrium over the Morris samples that found one from it, under its excitations", "",
+                  f"Shift: the largest joint angle change from the baseline equilibrium (deg); near: within "
+                  f"{NEAR_DEG:g} deg at every joint, the same posture. MRE in 1/s.", "",
+                  "| equilibrium | baseline MRE | found | shift median (95 %) | near | MRE median (5-95 %) | stable | "
+                  "near: MRE median, stable |", "|---|---|---|---|---|---|---|---|"]
+        for lb, m0 in zip(s["baseline"]["labels"], s["baseline"]["mre"]):
+            d = spread.get(lb)
+            if not d:
+                lines.append(f"| {lb} | {m0:.2f} | 0 | | | | | |")
+                continue
+            nearcell = (f"{d['near_median']:.2f}, {d['near_stable_share']:.0%}" if "near_median" in d else "-")
+            lines.append(f"| {lb} | {m0:.2f} | {d['found']} | {d['shift_median_deg']:.1f} ({d['shift_p95_deg']:.1f}) | "
+                         f"{d['near']} | {d['median']:.2f} ({d['p5']:.2f} to {d['p95']:.2f}) | {d['stable_share']:.0%} | "
+                         f"{nearcell} |")
+        lines.append("")
     fs = s.get("sobol_failures")
     if fs:
         lines += [f"Failed samples (Sobol): {fs['failed_samples']} of {fs['samples']}; mean equilibria lost per sample: "
