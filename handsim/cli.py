@@ -39,6 +39,7 @@ JOBS = {
     "ssp-example": ("handsim.ssp.example", "HandSim + HandPD as an SSP system, run in ecos and fmpy, compared"),
     "hand-function": ("handsim.studies.hand_function", "tenodesis, power grip and lateral pinch (McFarland et al. 2023) beside ARMS and MyoHand"),
     "srs": ("handsim.studies.srs", "muscle short-range stiffness off and on: stability, the fingertip pulse, the step's cost"),
+    "damping": ("handsim.studies.damping", "how the joints' damping sets each equilibrium's instability, at its own state"),
     "srs-stiffness": ("handsim.studies.srs_stiffness", "joint stiffness with short-range stiffness against human values; its yield"),
     "embedded": ("handsim.embedded.__main__", "the core for Cortex-M7 (bare metal) and Cortex-A53, run under qemu"),
     "operator": ("handsim.operator.__main__", "a simulated operator runs the TAC test on the FMU; --study: every variant against delay"),

@@ -45,7 +45,7 @@ SECTIONS = ("paper-table", "paper-findings", "intrinsic-answer", "performance-ta
             "operator-calibration-table", "operator-completion-table", "operator-one-motion-table",
             "operator-targets-table", "operator-findings", "operator-check", "operator-study-notes",
             "operator-postures-note", "operator-success-summary", "operator-cocontraction",
-            "strength-calibration-table", "strength-calibration-findings")
+            "strength-calibration-table", "strength-calibration-findings", "damping-table", "damping-findings")
 # each page (relative to the repository) and the generated sections it carries; every section is on
 # at least one page, and a section may be on several (the front page and its topic's page)
 PAGES = {"README.md": ("paper-table", "paper-findings", "performance-table", "embedded-table"),
@@ -55,7 +55,7 @@ PAGES = {"README.md": ("paper-table", "paper-findings", "performance-table", "em
          "docs/studies.md": ("stability-moved", "srs-findings", "srs-stiffness-findings", "sensitivity-findings",
                              "intrinsic-answer", "sensitivity-bench-table", "study-table",
                              "passive-joints-table", "passive-joints-summary", "tendon-slack-table",
-                             "tendon-slack-findings"),
+                             "tendon-slack-findings", "damping-table", "damping-findings"),
          "docs/streaming.md": ("stream-table",),
          "docs/opensim.md": ("opensim-table",),
          "docs/model.md": ("joint-curves-table", "specific-tension-table", "strength-calibration-findings",
@@ -248,6 +248,14 @@ def sensitivity_findings() -> str:
         return out
     out += f"\n- {paper_comparison(paper)} Its run: {run_line(paper)}."
     return out + (f" {spread_finding(paper)}" if spread_finding(paper) else "")
+
+
+def _damping(part: str, result) -> str:
+    """handsim damping's table or findings, one block per model of its committed damping.json."""
+    from handsim.studies import damping
+    if not result:
+        return "(no damping study committed)"
+    return "\n\n".join(getattr(damping, part)(r) for r in result)
 
 
 def srs_stiffness_findings() -> str:
@@ -502,6 +510,7 @@ RESULTS = (
                "handsim strength's specific_tension.json (build/strength/hand24/specific_tension.json)"),
     ResultFile("strength_calibration", "--strength-calibration",
                "python -m handsim.studies.strength_calibration --json's file (build/strength_calibration.json)"),
+    ResultFile("damping", "--damping", "python -m handsim.studies.damping --json's file (build/damping.json)"),
     ResultFile("operator", "--operator", "handsim operator --study's study.json (docs/results/operator/study.json)",
                file="operator/study.json"),
 )
@@ -527,6 +536,8 @@ BUILDERS = {
     "tendon-slack-findings": lambda f: tendon_slack_findings(f.get("tendon_slack")),
     "srs-findings": lambda f: srs_findings(),
     "srs-stiffness-findings": lambda f: srs_stiffness_findings(),
+    "damping-table": lambda f: _damping("table", f.get("damping")),
+    "damping-findings": lambda f: _damping("findings", f.get("damping")),
     "sensitivity-findings": lambda f: sensitivity_findings(),
     "embedded-table": lambda f: embedded_table(f.get("embedded")),
     "float32-passive-start": lambda f: _float32("passive_start", f),
