@@ -166,6 +166,8 @@ def test_hand_study_is_killed_and_resumes(client, tmp_path):
         assert d["found"] == ok.sum() and d["near"] == int(np.sum(sh[ok] <= NEAR_DEG))
         assert d["median"] == pytest.approx(np.median(m[ok])) and d["stable_share"] == pytest.approx(np.mean(m[ok] < 0))
         assert d["shift_median_deg"] == pytest.approx(np.median(sh[ok]))
+        lim = table.column(f"limit_{c}").to_numpy(zero_copy_only=False).astype(float)
+        assert d["at_new_limit"] == int(np.sum(lim[ok] > 0)) and np.all(np.isnan(lim[~ok]))
     assert "| shift median (95 %) |" in (out / "summary.md").read_text()
     # the paper report's section 8 from this summary names the top group
     from handsim.paper import report

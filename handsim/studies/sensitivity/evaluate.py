@@ -104,6 +104,12 @@ def make_baseline(model: Model, source: str | None = None, progress=None) -> Bas
 _MODELS: dict = {}      # per worker process: the base model, loaded (compiled) once
 
 
+def beyond_range(model: Model, q) -> np.ndarray:
+    """Which joints lie past an end of their range, where the joint-limit element acts."""
+    q = np.asarray(q, float)
+    return (q < model.q_range[:, 0]) | (q > model.q_range[:, 1])
+
+
 def _base_model(name: str, guid: str) -> Model:
     m = _MODELS.get(name)
     if m is None:
@@ -145,7 +151,7 @@ class HandEvaluator:
                 "reoptimise": self.reoptimise, "inject_failures": sorted(self.inject_failures)}
 
     def outcome_columns(self) -> list[str]:
-        per = [f"{k}_{_col(lb)}" for lb in self.baseline.labels for k in ("mre", "perr", "shift")]
+        per = [f"{k}_{_col(lb)}" for lb in self.baseline.labels for k in ("mre", "perr", "shift", "limit")]
         return ["mre_max", "mre_mean", "n_unstable", "n_lost", "posture_error_deg", "shift_max_deg",
                 "trajectory_rms_deg"] + per
 
@@ -184,12 +190,15 @@ class HandEvaluator:
                 st = stability(linearize(v, x, u))
             except CoreError:
                 lost.append(label)
-                out.update({f"mre_{c}": np.nan, f"perr_{c}": np.nan, f"shift_{c}": np.nan})
+                out.update({f"mre_{c}": np.nan, f"perr_{c}": np.nan, f"shift_{c}": np.nan, f"limit_{c}": np.nan})
                 continue
             q = x[: v.nq]
             perr = float(np.degrees(np.sqrt(np.mean((q - b.targets[k]) ** 2))))
             shift = float(np.degrees(np.abs(q - b.x[k, : v.nq]).max()))
-            out.update({f"mre_{c}": st.mre, f"perr_{c}": perr, f"shift_{c}": shift})
+            # joints pushed past a range end (onto the limit element) that the baseline's are not past
+            new_limits = beyond_range(v, q) & ~beyond_range(v, b.x[k, : v.nq])
+            out.update({f"mre_{c}": st.mre, f"perr_{c}": perr, f"shift_{c}": shift,
+                        f"limit_{c}": float(new_limits.sum())})
             mres.append(st.mre)
             nun += st.n_unstable
             perrs.append(perr)

@@ -113,13 +113,15 @@ def spread_finding(summary: dict) -> str:
     n_found = sum(d["found"] for d in found)
     n_near = sum(d["near"] for d in found)
     n_near_stable = round(sum(d["near"] * d.get("near_stable_share", 0.0) for d in found))
+    n_limit = sum(d.get("at_new_limit", 0) for d in found)
     share = n_near / n_found
     shifts = [d["shift_median_deg"] for d in found]
     text = (f"Under the same excitations the re-solved equilibria move: the median largest joint shift is "
             f"{min(shifts):.0f}-{max(shifts):.0f} deg over the {len(labels)}, and {n_near} of the {n_found} "
             f"equilibria found ({share:.1%}) stay within {NEAR_DEG:g} deg at every joint (the same posture), "
-            f"{n_near_stable} of those stable" + (": the stability outcomes above are mostly those of other postures."
-                                                  if share < 0.5 else "."))
+            f"{n_near_stable} of those stable, and {n_limit} ({n_limit / n_found:.0%}) have a joint pushed past a "
+            f"range end, onto its limit element" + (": the stability outcomes above are mostly those of other postures."
+                                                    if share < 0.5 else "."))
     k = int(np.argmax(mres))
     d = spread.get(labels[k])
     if d:

@@ -67,7 +67,8 @@ NEAR_DEG = 10.0
 def _spread(table, labels) -> dict:
     """Per baseline equilibrium, over the samples in which an equilibrium was found from it
     (under its baseline excitations): how far it moved (median and 95th percentile of the
-    largest joint shift, and the share within NEAR_DEG at every joint, the same posture), and
+    largest joint shift, the share within NEAR_DEG at every joint, the same posture, and how
+    many have a joint pushed past a range end that the baseline's is not past), and
     its MRE (median, 5th and 95th percentiles, the share stable: MRE < 0), over all of those
     samples and over the near ones alone."""
     out = {}
@@ -75,14 +76,16 @@ def _spread(table, labels) -> dict:
         c = lb.replace("/", "_")
         m = table.column(f"mre_{c}").to_numpy(zero_copy_only=False).astype(float)
         sh = table.column(f"shift_{c}").to_numpy(zero_copy_only=False).astype(float)
+        lim = table.column(f"limit_{c}").to_numpy(zero_copy_only=False).astype(float)
         ok = np.isfinite(m) & np.isfinite(sh)
         if not ok.any():
             out[lb] = None
             continue
-        m, sh = m[ok], sh[ok]
+        m, sh, lim = m[ok], sh[ok], lim[ok]
         near = sh <= NEAR_DEG
         d = {"found": int(m.size), "shift_median_deg": float(np.median(sh)), "shift_p95_deg": float(np.percentile(sh, 95)),
-             "near": int(near.sum()), "median": float(np.median(m)), "p5": float(np.percentile(m, 5)),
+             "near": int(near.sum()), "at_new_limit": int(np.sum(lim > 0)),
+             "median": float(np.median(m)), "p5": float(np.percentile(m, 5)),
              "p95": float(np.percentile(m, 95)), "stable_share": float(np.mean(m < 0.0))}
         if near.any():
             d.update({"near_median": float(np.median(m[near])), "near_stable_share": float(np.mean(m[near] < 0.0))})
@@ -202,17 +205,19 @@ def summary_markdown(s: dict) -> str:
     if spread:
         lines += ["## each equilibrium over the Morris samples that found one from it, under its excitations", "",
                   f"Shift: the largest joint angle change from the baseline equilibrium (deg); near: within "
-                  f"{NEAR_DEG:g} deg at every joint, the same posture. MRE in 1/s.", "",
-                  "| equilibrium | baseline MRE | found | shift median (95 %) | near | MRE median (5-95 %) | stable | "
-                  "near: MRE median, stable |", "|---|---|---|---|---|---|---|---|"]
+                  f"{NEAR_DEG:g} deg at every joint, the same posture; at a limit: a joint pushed past a range end, "
+                  "onto the joint-limit element, that the baseline's is not past. MRE in 1/s.", "",
+                  "| equilibrium | baseline MRE | found | shift median (95 %) | near | at a limit | MRE median (5-95 %) | "
+                  "stable | near: MRE median, stable |", "|---|---|---|---|---|---|---|---|---|"]
         for lb, m0 in zip(s["baseline"]["labels"], s["baseline"]["mre"]):
             d = spread.get(lb)
             if not d:
-                lines.append(f"| {lb} | {m0:.2f} | 0 | | | | | |")
+                lines.append(f"| {lb} | {m0:.2f} | 0 | | | | | | |")
                 continue
             nearcell = (f"{d['near_median']:.2f}, {d['near_stable_share']:.0%}" if "near_median" in d else "-")
             lines.append(f"| {lb} | {m0:.2f} | {d['found']} | {d['shift_median_deg']:.1f} ({d['shift_p95_deg']:.1f}) | "
-                         f"{d['near']} | {d['median']:.2f} ({d['p5']:.2f} to {d['p95']:.2f}) | {d['stable_share']:.0%} | "
+                         f"{d['near']} | {d['at_new_limit']} | {d['median']:.2f} ({d['p5']:.2f} to {d['p95']:.2f}) | "
+                         f"{d['stable_share']:.0%} | "
                          f"{nearcell} |")
         lines.append("")
     fs = s.get("sobol_failures")
