@@ -240,14 +240,15 @@ def sensitivity_findings() -> str:
         return "(no sensitivity study committed)"
     text = findings(res)
     out = f"- The run: {run_line(res)}.\n- {text[:1].upper()}{text[1:]}"
-    if spread_finding(res):
-        out += f"\n- {spread_finding(res)}"
+    spread = spread_finding(res)
+    if spread:
+        out += f"\n- {spread}"
     try:        # the same study on the paper's eq-2 joints, where it was committed
         paper = json.loads((RESULTS_DIR / "sensitivity_paper" / "summary.json").read_text())
     except (OSError, json.JSONDecodeError):
         return out
-    out += f"\n- {paper_comparison(paper)} Its run: {run_line(paper)}."
-    return out + (f" {spread_finding(paper)}" if spread_finding(paper) else "")
+    spread = spread_finding(paper)
+    return out + f"\n- {paper_comparison(paper)} Its run: {run_line(paper)}." + (f" {spread}" if spread else "")
 
 
 def _damping(part: str, result) -> str:

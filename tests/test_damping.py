@@ -40,7 +40,7 @@ def test_damping_moves_no_equilibrium_and_the_committed_rates_hold(tmp_path_fact
         assert got["mre"] == pytest.approx(want["mre"], rel=1e-6)
         for g, v in want["groups"].items():
             assert got["groups"][g]["mre"] == pytest.approx(v["mre"], rel=1e-6), (got["posture"], got["effort"], g)
-    # the fastest instability is held by damping alone: it follows the middle finger's b
+    # the fastest instability follows one group's damping
     fastest = max(res["rows"], key=lambda r: r["mre"])
     g, el = damping.strongest(fastest)
     assert el is not None and el <= damping.DAMPING_SET

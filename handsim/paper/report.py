@@ -466,8 +466,9 @@ def sensitivity_section(res: dict, figs: dict) -> str:
                  + ". Undefined outcomes are replaced by "
                  "the mean of the defined ones before the analysis (which biases the indices towards zero).", ""]
     from handsim.studies.sensitivity.findings import spread_finding
-    if spread_finding(s):
-        text += [spread_finding(s) + " (Newton's iteration starts from the baseline state, and nothing bounds how far "
+    spread = spread_finding(s)
+    if spread:
+        text += [spread + " (Newton's iteration starts from the baseline state, and nothing bounds how far "
                  "it may go.)", ""]
     for key in s["outcomes"]:
         rows, how = _ranked(s, key, 8)

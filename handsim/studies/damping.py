@@ -28,8 +28,9 @@ from pathlib import Path
 import numpy as np
 
 from handsim.atomic_file import write_text
+from handsim.studies.sensitivity.space import RANGE_SOURCES
 
-FACTORS = (0.5, 2.0)     # the sensitivity study's damping range (handsim.studies.sensitivity.space)
+FACTORS = tuple(RANGE_SOURCES["damping"][:2])     # the sensitivity study's damping range, x0.5 and x2
 DAMPING_SET = -0.5       # an elasticity at or below this: the rate follows the damping
 
 

@@ -108,9 +108,8 @@ def source_row(spec: dict) -> dict:
     return {"feasible": True, "refused": None, **measure(src)}
 
 
-def scan(model_name: str = "hand24", sigmas=SIGMA_GRID, progress: bool = True, with_source: bool = True) -> dict:
-    """The strength for each sigma of the grid, of the model file and (`with_source`) of the
-    source F_max."""
+def scan(model_name: str = "hand24", sigmas=SIGMA_GRID, progress: bool = True) -> dict:
+    """The strength for each sigma of the grid, of the model file and of the source F_max."""
     from handsim.derive.tendon_slack import SlackCalibrationError
     from handsim.model import Model
     from handsim.model.file import read_model_file
@@ -142,7 +141,7 @@ def scan(model_name: str = "hand24", sigmas=SIGMA_GRID, progress: bool = True, w
     return {"model": model.name, "sigmas_N_per_cm2": sigmas, "published_range_N_per_cm2": [lo_pub, hi_pub],
             "pcsa_source": data["pcsa_source"]["short"],
             "without_pcsa": [m for m in model.muscle_names if m not in pcsa],
-            "current": measure(spec), "source": source_row(spec) if with_source else None, "rows": rows, "interval": interval(rows)}
+            "current": measure(spec), "source": source_row(spec), "rows": rows, "interval": interval(rows)}
 
 
 def findings(res: dict, source_sigma: tuple[float, float] | None = None) -> str:
